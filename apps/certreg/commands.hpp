@@ -1,0 +1,17 @@
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace certreg::app {
+
+/// A subcommand and the function that runs it once parsed, returning the exit code.
+struct Command {
+  CLI::App* subcommand;
+  std::function<int()> run;
+};
+
+Command addSolveCommand(CLI::App& app);
+Command addGenerateCommand(CLI::App& app);
+
+}  // namespace certreg::app

@@ -1,0 +1,20 @@
+#include <CLI/CLI.hpp>
+#include <vector>
+
+#include "commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"certreg: certified globally optimal 3D registration"};
+  app.require_subcommand(1);
+  const std::vector<certreg::app::Command> commands = {certreg::app::addSolveCommand(app),
+                                                       certreg::app::addGenerateCommand(app)};
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& error) {
+    return app.exit(error) == 0 ? 0 : 2;
+  }
+  for (const certreg::app::Command& command : commands) {
+    if (command.subcommand->parsed()) return command.run();
+  }
+  return 2;
+}

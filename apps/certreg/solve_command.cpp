@@ -1,0 +1,121 @@
+#include <iomanip>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "certreg/correspondence_file.hpp"
+#include "certreg/registration.hpp"
+#include "commands.hpp"
+
+namespace certreg::app {
+
+namespace {
+
+struct SolveOptions {
+  std::vector<std::string> files;
+  std::string relaxation = "strengthened";
+  bool json = false;
+};
+
+nlohmann::json toJson(const std::string& file, const RegistrationResult& result) {
+  nlohmann::json rotation = nlohmann::json::array();
+  for (int i = 0; i < 3; ++i) {
+    rotation.push_back({result.R_target_source(i, 0), result.R_target_source(i, 1),
+                        result.R_target_source(i, 2)});
+  }
+  nlohmann::json out = {
+      {"file", file},
+      {"status", toString(result.status)},
+      {"rotation", rotation},
+      {"translation",
+       {result.t_target_source.x(), result.t_target_source.y(), result.t_target_source.z()}},
+      {"cost", result.cost},
+      {"lower_bound", result.lower_bound},
+      {"relative_gap", result.relative_gap},
+      {"min_eigenvalue", result.min_eigenvalue},
+      {"second_eigenvalue", result.second_eigenvalue},
+      {"m_hat", result.effective_count},
+      {"iterations", result.iterations},
+      {"solve_time_us", result.solve_time_us},
+      {"relaxation", toString(result.relaxation)},
+  };
+  if (!result.reason.empty() && !result.certified()) out["error"] = result.reason;
+  return out;
+}
+
+void printSummary(const std::string& file, const RegistrationResult& result) {
+  std::cout << file << ": " << toString(result.status);
+  if (!result.reason.empty()) std::cout << " (" << result.reason << ")";
+  std::cout << "\n";
+  if (result.status == RegistrationStatus::kInvalidInput) return;
+  const auto precision = std::cout.precision(10);
+  std::cout << "  T_target_source =\n";
+  const Eigen::Matrix4d T = result.T_target_source();
+  for (int i = 0; i < 4; ++i) {
+    std::cout << "   ";
+    for (int j = 0; j < 4; ++j) std::cout << ' ' << std::setw(16) << T(i, j);
+    std::cout << "\n";
+  }
+  std::cout << "  cost " << result.cost << ", lower bound " << result.lower_bound
+            << ", relative gap " << std::setprecision(3) << result.relative_gap << "\n"
+            << "  m_hat " << result.effective_count << ", relaxation "
+            << toString(result.relaxation) << ", " << result.iterations << " iterations, "
+            << std::setprecision(4) << result.solve_time_us << " us\n";
+  std::cout.precision(precision);
+}
+
+int runSolve(const SolveOptions& options) {
+  RegistrationSettings settings;
+  settings.relaxation =
+      options.relaxation == "olsson" ? RelaxationType::kOlsson : RelaxationType::kStrengthened;
+  Registration registration(settings);
+  int exit_code = 0;
+  for (const std::string& path : options.files) {
+    const CorrespondenceFile file = readCorrespondenceFile(path);
+    RegistrationResult result;
+    result.relaxation = settings.relaxation;
+    std::string error;
+    if (file.error_line) {
+      error = path + ":" + std::to_string(*file.error_line) + ": " + file.error;
+    } else {
+      result = registration.solve(file.correspondences);
+      if (result.status == RegistrationStatus::kInvalidInput) {
+        error = path + (result.offending_index
+                            ? ":" + std::to_string(file.line_numbers[*result.offending_index])
+                            : std::string()) +
+                ": " + result.reason;
+      }
+    }
+    if (!error.empty()) {
+      result.status = RegistrationStatus::kInvalidInput;
+      std::cerr << error << "\n";
+      exit_code = 2;
+    }
+    if (options.json) {
+      nlohmann::json out = toJson(path, result);
+      if (!error.empty()) out["error"] = error;
+      std::cout << out.dump() << "\n";
+    } else if (error.empty()) {
+      printSummary(path, result);
+    }
+  }
+  return exit_code;
+}
+
+}  // namespace
+
+Command addSolveCommand(CLI::App& app) {
+  auto options = std::make_shared<SolveOptions>();
+  CLI::App* command = app.add_subcommand(
+      "solve", "Register correspondence files with a certificate of global optimality");
+  command->add_option("files", options->files, "Correspondence files (see README)")
+      ->required();
+  command->add_option("--relaxation", options->relaxation, "Relaxation of the rotation set")
+      ->check(CLI::IsMember({"strengthened", "olsson"}));
+  command->add_flag("--json", options->json, "One JSON object per file, one per line");
+  return {command, [options] { return runSolve(*options); }};
+}
+
+}  // namespace certreg::app

@@ -1,0 +1,10 @@
+#pragma once
+
+#include "certreg/correspondence.hpp"
+#include "certreg/correspondence_file.hpp"
+#include "certreg/quadratic_form.hpp"
+#include "certreg/registration.hpp"
+#include "certreg/relaxation.hpp"
+#include "certreg/sdp_solver.hpp"
+#include "certreg/so3.hpp"
+#include "certreg/synthetic.hpp"

@@ -1,0 +1,94 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "certreg/correspondence.hpp"
+#include "certreg/quadratic_form.hpp"
+#include "certreg/relaxation.hpp"
+#include "certreg/sdp_solver.hpp"
+
+namespace certreg {
+
+enum class RegistrationStatus {
+  kCertified,     // the lower bound proves the pose globally optimal (to the stated gap)
+  kNotCertified,  // a valid pose, the best found, with a lower bound that does not close the gap
+  kDegenerate,    // the translation is not observable or the optimal rotation is not unique
+  kInvalidInput,  // the input was rejected; see reason
+  kSolverFailed,  // the SDP solver failed; the pose is the best local one
+};
+
+const char* toString(RegistrationStatus status);
+
+struct RegistrationSettings {
+  RelaxationType relaxation = RelaxationType::kStrengthened;
+  SdpSettings sdp{1e-9, 1e-9};
+  /// Certified when (cost - lower_bound) <= certify_relative_gap * cost ...
+  double certify_relative_gap = 1e-9;
+  /// ... or when (cost - lower_bound) <= certify_absolute_gap * ||Q||_F (cost about zero).
+  double certify_absolute_gap = 1e-13;
+  /// The rotation is not unique when lambda_2(Z) <= degeneracy_tolerance * ||Q||_F.
+  double degeneracy_tolerance = 1e-7;
+  /// The translation is not observable when lambda_min(M_tt) <= this * lambda_max(M_tt).
+  double translation_tolerance = 1e-10;
+  int refinement_iterations = 30;  // Newton steps on SO(3)
+};
+
+/// Outcome of one registration. Costs, bounds and eigenvalues are in the caller's units.
+struct RegistrationResult {
+  RegistrationStatus status = RegistrationStatus::kInvalidInput;
+  RelaxationType relaxation = RelaxationType::kStrengthened;
+  Eigen::Matrix3d R_target_source = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_target_source = Eigen::Vector3d::Zero();
+  double cost = 0.0;         // f(R, t), the summed weighted squared distances
+  double lower_bound = 0.0;  // rigorous: f* >= lower_bound
+  double relative_gap = 0.0; // (cost - lower_bound) / cost; 0 when both vanish
+  double min_eigenvalue = 0.0;     // of the dual matrix Z
+  double second_eigenvalue = 0.0;  // of Z; about zero when the rotation is not unique
+  int effective_count = 0;         // m_hat, eq. 18
+  int iterations = 0;              // interior-point iterations
+  SdpStatus sdp_status = SdpStatus::kNumericalFailure;
+  double solve_time_us = 0.0;
+  std::optional<std::size_t> offending_index;  // the correspondence an input error is about
+  std::string reason;                          // why the status is not certified, if known
+
+  bool certified() const { return status == RegistrationStatus::kCertified; }
+  /// 4x4 homogeneous T_target_source.
+  Eigen::Matrix4d T_target_source() const;
+  /// "correspondence K: reason" when an input error names a correspondence, else the reason.
+  std::string message() const;
+};
+
+/// The whole pipeline of Alg. 1 and 2: quadratic form, marginalisation, relaxation, SDP,
+/// recovery, local refinement, dual polishing and the certificate. Holds the SDP workspace, so
+/// one instance reused over many problems does not allocate per solve. Not thread-safe: use one
+/// instance per thread.
+class Registration {
+ public:
+  explicit Registration(RegistrationSettings settings = {});
+
+  /// Validates the correspondences, builds the form and solves.
+  RegistrationResult solve(const std::vector<Correspondence>& correspondences);
+  /// Solves from an already accumulated form (the inputs were valid).
+  RegistrationResult solve(const QuadraticForm& form);
+
+  const RegistrationSettings& settings() const { return settings_; }
+
+ private:
+  RegistrationResult solveForm(const QuadraticForm& form);
+
+  RegistrationSettings settings_;
+  SdpSolver sdp_solver_;
+};
+
+/// One-shot convenience: Registration(settings).solve(correspondences).
+RegistrationResult solve(const std::vector<Correspondence>& correspondences,
+                         const RegistrationSettings& settings = {});
+
+/// Newton's method on SO(3) for f(R) = r~^T Q r~ from R_initial: a local minimiser.
+Eigen::Matrix3d refineRotation(const Matrix10d& Q, const Eigen::Matrix3d& R_initial,
+                               int max_iterations);
+
+}  // namespace certreg

@@ -1,0 +1,90 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+namespace certreg {
+
+/// A symmetric matrix given by its upper-triangle nonzeros (row <= col); each off-diagonal
+/// entry stands for both (row, col) and (col, row).
+struct SparseSymmetricMatrix {
+  struct Entry {
+    int row;
+    int col;
+    double value;
+  };
+  std::vector<Entry> entries;
+
+  /// <A, X> = trace(A X) for a symmetric X.
+  double dot(const Eigen::MatrixXd& X) const;
+  /// Y += alpha * A.
+  void addTo(Eigen::MatrixXd& Y, double alpha) const;
+  Eigen::MatrixXd toDense(int n) const;
+};
+
+/// A dense SDP in standard form:
+///   primal  min <C, X>  s.t. <A_k, X> = b_k (k = 1..m), X PSD (n x n)
+///   dual    max b^T y   s.t. S = C - sum_k y_k A_k PSD.
+/// The A_k must be linearly independent.
+struct SdpProblem {
+  Eigen::MatrixXd C;
+  std::vector<SparseSymmetricMatrix> A;
+  Eigen::VectorXd b;
+};
+
+struct SdpSettings {
+  double gap_tolerance = 1e-10;          // |pobj - dobj| / (1 + |pobj| + |dobj|)
+  double feasibility_tolerance = 1e-10;  // relative primal and dual residuals
+  int max_iterations = 60;
+  double step_fraction = 0.98;      // fraction of the step to the boundary of the cone
+  int stall_iterations = 4;         // iterations without progress before giving up
+  double infeasibility_ratio = 1e8; // ray detection threshold for infeasibility
+};
+
+enum class SdpStatus {
+  kOptimal,
+  kIterationLimit,
+  kStalled,
+  kNumericalFailure,
+  kPrimalInfeasible,  // y is a ray: b^T y > 0, A^T y <= 0
+  kDualInfeasible,    // X is a ray: <C, X> < 0, A(X) = 0
+};
+
+const char* toString(SdpStatus status);
+
+struct SdpSolution {
+  SdpStatus status = SdpStatus::kNumericalFailure;
+  Eigen::MatrixXd X;
+  Eigen::VectorXd y;
+  Eigen::MatrixXd S;
+  double primal_objective = 0.0;
+  double dual_objective = 0.0;
+  double relative_gap = 0.0;
+  double primal_infeasibility = 0.0;  // ||A(X) - b|| / (1 + ||b||)
+  double dual_infeasibility = 0.0;    // ||C - S - A^T y|| / (1 + ||C||)
+  int iterations = 0;
+};
+
+/// Primal-dual path-following interior-point method for small dense SDPs: HKM search direction,
+/// Mehrotra predictor-corrector, infeasible start. The Schur complement H_kl =
+/// trace(A_k X A_l S^-1) is formed from the nonzeros of the A_k only. The solver owns its
+/// workspace: the iterations do not allocate, nor do repeated solves of one problem size beyond
+/// the returned solution. One instance per thread.
+class SdpSolver {
+ public:
+  explicit SdpSolver(SdpSettings settings = {});
+  ~SdpSolver();
+  SdpSolver(SdpSolver&&) noexcept;
+  SdpSolver& operator=(SdpSolver&&) noexcept;
+
+  SdpSolution solve(const SdpProblem& problem);
+  const SdpSettings& settings() const { return settings_; }
+
+ private:
+  struct Workspace;
+  SdpSettings settings_;
+  std::unique_ptr<Workspace> workspace_;
+};
+
+}  // namespace certreg

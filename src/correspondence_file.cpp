@@ -1,0 +1,105 @@
+#include "certreg/correspondence_file.hpp"
+
+#include <cerrno>
+#include <cstdlib>
+#include <fstream>
+#include <iomanip>
+#include <istream>
+#include <ostream>
+#include <sstream>
+
+namespace certreg {
+
+namespace {
+
+bool parseNumber(const std::string& token, double& value) {
+  errno = 0;
+  char* end = nullptr;
+  value = std::strtod(token.c_str(), &end);
+  // Out-of-range magnitudes (ERANGE) parse as +-inf or denormals; validation reports them.
+  return end != token.c_str() && *end == '\0';
+}
+
+}  // namespace
+
+CorrespondenceFile parseCorrespondences(std::istream& input) {
+  CorrespondenceFile file;
+  std::string line;
+  int line_number = 0;
+  while (std::getline(input, line)) {
+    ++line_number;
+    if (const auto hash = line.find('#'); hash != std::string::npos) line.erase(hash);
+    std::istringstream words(line);
+    std::string keyword;
+    if (!(words >> keyword)) continue;
+    std::vector<double> numbers;
+    for (std::string token; words >> token;) {
+      double value = 0.0;
+      if (!parseNumber(token, value)) {
+        file.error_line = line_number;
+        file.error = "not a number: '" + token + "'";
+        return file;
+      }
+      numbers.push_back(value);
+    }
+    std::size_t required = 0;
+    PrimitiveType type = PrimitiveType::kPoint;
+    if (keyword == "point") {
+      required = 6;
+    } else if (keyword == "line") {
+      required = 9;
+      type = PrimitiveType::kLine;
+    } else if (keyword == "plane") {
+      required = 9;
+      type = PrimitiveType::kPlane;
+    } else {
+      file.error_line = line_number;
+      file.error = "unknown correspondence type '" + keyword + "' (expected point, line or plane)";
+      return file;
+    }
+    if (numbers.size() != required && numbers.size() != required + 1) {
+      file.error_line = line_number;
+      file.error = "'" + keyword + "' takes " + std::to_string(required) + " numbers and an " +
+                   "optional weight, got " + std::to_string(numbers.size());
+      return file;
+    }
+    Correspondence c;
+    c.type = type;
+    c.source_point = Eigen::Vector3d(numbers[0], numbers[1], numbers[2]);
+    c.target_point = Eigen::Vector3d(numbers[3], numbers[4], numbers[5]);
+    if (required == 9) c.target_direction = Eigen::Vector3d(numbers[6], numbers[7], numbers[8]);
+    if (numbers.size() == required + 1) c.weight = numbers[required];
+    file.correspondences.push_back(c);
+    file.line_numbers.push_back(line_number);
+  }
+  return file;
+}
+
+CorrespondenceFile readCorrespondenceFile(const std::string& path) {
+  std::ifstream stream(path, std::ios::binary);
+  if (!stream) {
+    CorrespondenceFile file;
+    file.error_line = 0;
+    file.error = "cannot open file";
+    return file;
+  }
+  return parseCorrespondences(stream);
+}
+
+void writeCorrespondences(std::ostream& output, const std::vector<Correspondence>& correspondences) {
+  const auto precision = output.precision(17);
+  auto write = [&output](const Eigen::Vector3d& v) {
+    output << ' ' << v.x() << ' ' << v.y() << ' ' << v.z();
+  };
+  for (const Correspondence& c : correspondences) {
+    output << (c.type == PrimitiveType::kPoint ? "point" : c.type == PrimitiveType::kLine ? "line" : "plane");
+    write(c.source_point);
+    write(c.target_point);
+    if (c.type != PrimitiveType::kPoint) write(c.target_direction);
+    if (c.weight != 1.0) output << ' ' << c.weight;
+    output << '\n';
+  }
+  output.precision(precision);
+}
+
+}  // namespace certreg

@@ -1,0 +1,312 @@
+#include "certreg/registration.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "certreg/so3.hpp"
+
+namespace certreg {
+
+const char* toString(RegistrationStatus status) {
+  switch (status) {
+    case RegistrationStatus::kCertified:
+      return "certified";
+    case RegistrationStatus::kNotCertified:
+      return "not_certified";
+    case RegistrationStatus::kDegenerate:
+      return "degenerate";
+    case RegistrationStatus::kInvalidInput:
+      return "invalid_input";
+    case RegistrationStatus::kSolverFailed:
+      return "solver_failed";
+  }
+  return "unknown";
+}
+
+Eigen::Matrix4d RegistrationResult::T_target_source() const {
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.topLeftCorner<3, 3>() = R_target_source;
+  T.topRightCorner<3, 1>() = t_target_source;
+  return T;
+}
+
+std::string RegistrationResult::message() const {
+  if (offending_index) return "correspondence " + std::to_string(*offending_index) + ": " + reason;
+  return reason;
+}
+
+namespace {
+
+constexpr int kMinimumEffectiveCount = 7;  // paper sec. 5, after Ramalingam and Taguchi
+
+double evaluate(const Matrix10d& Q, const Eigen::Matrix3d& R) {
+  const Vector10d r = homogeneousRotation(R);
+  return r.dot(Q * r);
+}
+
+Eigen::Matrix3d unvec(const Eigen::Ref<const Eigen::Matrix<double, 9, 1>>& r) {
+  return Eigen::Map<const Eigen::Matrix3d>(r.data());
+}
+
+// Candidate rotation from a vector approximately proportional to r~ = [vec(R); 1].
+std::optional<Eigen::Matrix3d> dehomogenise(const Vector10d& v) {
+  if (!v.allFinite() || std::abs(v(9)) <= 1e-8 * v.norm()) return std::nullopt;
+  return projectToSO3(unvec(v.head<9>() / v(9)));
+}
+
+using Matrix10ld = Eigen::Matrix<long double, 10, 10>;
+
+struct Bound {
+  long double value = -std::numeric_limits<long double>::infinity();
+  long double min_eigenvalue = 0.0L;
+  long double second_eigenvalue = 0.0L;
+};
+
+// f(R) = gamma + r~^T Z r~ >= gamma + 4 min(0, lambda_min(Z)) for every rotation, since
+// ||r~||^2 = 4 (notes sec. 3). Z is formed and its spectrum computed in extended precision, and
+// lambda_min is lowered by a bound on the eigensolver's backward error.
+Bound lowerBound(const Matrix10d& Q, const SdpProblem& problem, const Eigen::VectorXd& y) {
+  Matrix10ld Z = Q.cast<long double>();
+  for (std::size_t k = 0; k < problem.A.size(); ++k) {
+    const long double yk = y(static_cast<Eigen::Index>(k));
+    for (const SparseSymmetricMatrix::Entry& e : problem.A[k].entries) {
+      Z(e.row, e.col) -= yk * e.value;
+      if (e.row != e.col) Z(e.col, e.row) -= yk * e.value;
+    }
+  }
+  const long double gamma = y(y.size() - 1);
+  // The homogenisation constraint was subtracted above as -gamma e10 e10^T.
+  const Eigen::SelfAdjointEigenSolver<Matrix10ld> eigen(Z, Eigen::EigenvaluesOnly);
+  const long double margin = 16.0L * 10.0L * std::numeric_limits<long double>::epsilon() * Z.norm();
+  Bound bound;
+  bound.min_eigenvalue = eigen.eigenvalues()(0);
+  bound.second_eigenvalue = eigen.eigenvalues()(1);
+  bound.value = gamma + 4.0L * std::min(0.0L, bound.min_eigenvalue - margin);
+  return bound;
+}
+
+// Dual polishing (notes sec. 3): the least-norm correction of the multipliers that puts r~ in
+// the null space of Z(y), i.e. sum_k y_k A_k r~ = Q r~. Then gamma = f(R).
+Eigen::VectorXd polishMultipliers(const Matrix10d& Q, const SdpProblem& problem,
+                                  const Eigen::VectorXd& y, const Vector10d& r) {
+  const Eigen::Index m = y.size();
+  Eigen::Matrix<double, 10, Eigen::Dynamic> B = Eigen::Matrix<double, 10, Eigen::Dynamic>::Zero(10, m);
+  for (Eigen::Index k = 0; k < m; ++k) {
+    for (const SparseSymmetricMatrix::Entry& e : problem.A[static_cast<std::size_t>(k)].entries) {
+      B(e.row, k) += e.value * r(e.col);
+      if (e.row != e.col) B(e.col, k) += e.value * r(e.row);
+    }
+  }
+  const Vector10d residual = Q * r - B * y;
+  return y + B.completeOrthogonalDecomposition().solve(residual);
+}
+
+}  // namespace
+
+Eigen::Matrix3d refineRotation(const Matrix10d& Q, const Eigen::Matrix3d& R_initial,
+                               int max_iterations) {
+  const Eigen::Matrix<double, 9, 9> Q_rr = Q.topLeftCorner<9, 9>();
+  Eigen::Matrix3d R = R_initial;
+  double cost = evaluate(Q, R);
+  for (int iteration = 0; iteration < max_iterations; ++iteration) {
+    // f(R exp([w]x)): gradient 2 J^T g and Hessian 2 J^T Q_rr J + 2 g^T d2r, with
+    // J_a = vec(R [e_a]x), d2r_ab = vec(R ([e_a]x [e_b]x + [e_b]x [e_a]x) / 2), g = (Q r~)_{1:9}.
+    const Vector10d r = homogeneousRotation(R);
+    const Eigen::Matrix<double, 9, 1> g = (Q * r).head<9>();
+    Eigen::Matrix3d generators[3];
+    Eigen::Matrix<double, 9, 3> J;
+    for (int a = 0; a < 3; ++a) {
+      generators[a] = skew(Eigen::Vector3d::Unit(a));
+      const Eigen::Matrix3d RE = R * generators[a];
+      J.col(a) = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(RE.data());
+    }
+    const Eigen::Vector3d gradient = 2.0 * J.transpose() * g;
+    Eigen::Matrix3d hessian = 2.0 * J.transpose() * Q_rr * J;
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) {
+        const Eigen::Matrix3d second =
+            0.5 * R * (generators[a] * generators[b] + generators[b] * generators[a]);
+        hessian(a, b) += 2.0 * Eigen::Map<const Eigen::Matrix<double, 9, 1>>(second.data()).dot(g);
+      }
+    }
+    // Levenberg safeguard when the Hessian is not positive definite.
+    const double smallest =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(hessian, Eigen::EigenvaluesOnly).eigenvalues()(0);
+    const double scale = std::max(hessian.norm(), std::numeric_limits<double>::min());
+    if (smallest <= 1e-12 * scale) hessian.diagonal().array() += 1e-6 * scale - smallest;
+    Eigen::Vector3d step = -hessian.ldlt().solve(gradient);
+    bool accepted = false;
+    for (int halving = 0; halving < 20 && step.allFinite(); ++halving, step *= 0.5) {
+      const Eigen::Matrix3d candidate = projectToSO3(R * expSO3(step));
+      const double candidate_cost = evaluate(Q, candidate);
+      if (candidate_cost <= cost) {
+        accepted = candidate_cost < cost;
+        R = candidate;
+        cost = candidate_cost;
+        break;
+      }
+    }
+    if (!accepted || step.norm() < 1e-15) break;
+  }
+  return R;
+}
+
+Registration::Registration(RegistrationSettings settings)
+    : settings_(settings), sdp_solver_(settings.sdp) {}
+
+RegistrationResult solve(const std::vector<Correspondence>& correspondences,
+                         const RegistrationSettings& settings) {
+  return Registration(settings).solve(correspondences);
+}
+
+RegistrationResult Registration::solve(const std::vector<Correspondence>& correspondences) {
+  RegistrationResult result;
+  result.relaxation = settings_.relaxation;
+  result.status = RegistrationStatus::kInvalidInput;
+  if (correspondences.empty()) {
+    result.reason = "no correspondences";
+    return result;
+  }
+  int effective_count = 0;
+  for (std::size_t i = 0; i < correspondences.size(); ++i) {
+    if (const auto problem = validateCorrespondence(correspondences[i])) {
+      result.offending_index = i;
+      result.reason = *problem;
+      return result;
+    }
+    effective_count += effectiveCount(correspondences[i]);
+  }
+  if (effective_count < kMinimumEffectiveCount) {
+    result.effective_count = effective_count;
+    result.reason = "too few correspondences: m_hat = 3 points + 2 lines + planes = " +
+                    std::to_string(effective_count) + ", at least 7 needed";
+    return result;
+  }
+  const QuadraticForm form = buildQuadraticForm(correspondences);
+  if (!form.M.allFinite() || !form.source_centroid.allFinite() ||
+      !form.target_centroid.allFinite()) {
+    result.effective_count = effective_count;
+    result.reason = "values too large: squared distances overflow double precision";
+    return result;
+  }
+  return solveForm(form);
+}
+
+RegistrationResult Registration::solve(const QuadraticForm& form) {
+  if (!form.M.allFinite()) {
+    RegistrationResult result;
+    result.relaxation = settings_.relaxation;
+    result.effective_count = form.effective_count;
+    result.reason = "values too large: squared distances overflow double precision";
+    return result;
+  }
+  return solveForm(form);
+}
+
+RegistrationResult Registration::solveForm(const QuadraticForm& form) {
+  const auto start = std::chrono::steady_clock::now();
+  RegistrationResult result;
+  result.relaxation = settings_.relaxation;
+  result.effective_count = form.effective_count;
+  auto finish = [&](RegistrationStatus status, std::string reason) {
+    result.status = status;
+    result.reason = std::move(reason);
+    result.solve_time_us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+    return result;
+  };
+
+  const MarginalForm marginal = marginalizeTranslation(form, settings_.translation_tolerance);
+  if (!marginal.translation_observable) {
+    result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
+    result.cost = form.cost(result.R_target_source, result.t_target_source);
+    return finish(RegistrationStatus::kDegenerate, "translation not observable");
+  }
+  const double scale = marginal.Q.norm();
+  if (!(scale > 0.0) || !std::isfinite(scale)) {
+    result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
+    result.cost = form.cost(result.R_target_source, result.t_target_source);
+    return finish(RegistrationStatus::kDegenerate, "rotation not observable: the cost ignores it");
+  }
+  const Matrix10d Q = marginal.Q / scale;
+
+  // Relaxation and SDP (D).
+  const SdpProblem problem = buildRelaxation(Q, settings_.relaxation);
+  const SdpSolution solution = sdp_solver_.solve(problem);
+  result.iterations = solution.iterations;
+  result.sdp_status = solution.status;
+
+  // Recovery (eq. 17): null vector of Z*, and the leading eigenvector of X* (the same at a
+  // tight optimum); each is dehomogenised, projected onto SO(3) and refined locally.
+  std::vector<Eigen::Matrix3d> candidates;
+  if (solution.S.allFinite() && solution.X.allFinite()) {
+    const Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_Z(Matrix10d(solution.S));
+    const Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_X(Matrix10d(solution.X));
+    for (const Vector10d& v : {Vector10d(eigen_Z.eigenvectors().col(0)),
+                               Vector10d(eigen_X.eigenvectors().col(9))}) {
+      if (const auto R = dehomogenise(v)) candidates.push_back(*R);
+    }
+  }
+  if (candidates.empty()) {
+    // The unconstrained minimiser of r~^T Q r~ projected onto SO(3), and the identity.
+    const Eigen::Matrix<double, 9, 1> r_free =
+        -Q.topLeftCorner<9, 9>().completeOrthogonalDecomposition().solve(Q.topRightCorner<9, 1>());
+    if (r_free.allFinite()) candidates.push_back(projectToSO3(unvec(r_free)));
+    candidates.push_back(Eigen::Matrix3d::Identity());
+  }
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (const Eigen::Matrix3d& candidate : candidates) {
+    const Eigen::Matrix3d R = refineRotation(Q, candidate, settings_.refinement_iterations);
+    const double candidate_cost = evaluate(Q, R);
+    if (candidate_cost < best_cost) {
+      best_cost = candidate_cost;
+      result.R_target_source = R;
+    }
+  }
+  result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
+
+  // Certificate: the best rigorous bound over the solver's and the polished multipliers.
+  const Vector10d r = homogeneousRotation(result.R_target_source);
+  const long double cost = r.cast<long double>().dot(Q.cast<long double>() * r.cast<long double>());
+  Bound bound;
+  if (solution.y.allFinite() && solution.y.size() == static_cast<Eigen::Index>(problem.A.size())) {
+    bound = lowerBound(Q, problem, solution.y);
+    const Eigen::VectorXd polished = polishMultipliers(Q, problem, solution.y, r);
+    if (polished.allFinite()) {
+      const Bound polished_bound = lowerBound(Q, problem, polished);
+      if (polished_bound.value > bound.value) bound = polished_bound;
+    }
+  }
+  result.cost = static_cast<double>(cost) * scale;
+  result.lower_bound = static_cast<double>(bound.value) * scale;
+  result.min_eigenvalue = static_cast<double>(bound.min_eigenvalue) * scale;
+  result.second_eigenvalue = static_cast<double>(bound.second_eigenvalue) * scale;
+  const long double gap = cost - bound.value;
+  result.relative_gap = cost > 0.0L ? static_cast<double>(std::max(gap, 0.0L) / cost)
+                                    : (gap > 0.0L ? std::numeric_limits<double>::infinity() : 0.0);
+
+  if (std::isfinite(static_cast<double>(bound.value)) &&
+      bound.second_eigenvalue <= settings_.degeneracy_tolerance) {
+    return finish(RegistrationStatus::kDegenerate,
+                  "rotation not unique: second eigenvalue of Z is about zero");
+  }
+  if (gap <= settings_.certify_relative_gap * cost || gap <= settings_.certify_absolute_gap) {
+    return finish(RegistrationStatus::kCertified, "");
+  }
+  const bool solver_failed = solution.status == SdpStatus::kNumericalFailure ||
+                             solution.status == SdpStatus::kPrimalInfeasible ||
+                             solution.status == SdpStatus::kDualInfeasible;
+  if (solver_failed) {
+    return finish(RegistrationStatus::kSolverFailed,
+                  std::string("SDP solver failed: ") + toString(solution.status));
+  }
+  return finish(RegistrationStatus::kNotCertified,
+                "relaxation not tight: the lower bound leaves a relative gap of " +
+                    std::to_string(result.relative_gap));
+}
+
+}  // namespace certreg
