@@ -47,27 +47,37 @@ const char* toString(SdpStatus status) {
   return "unknown";
 }
 
-struct SdpSolver::Workspace {
-  struct FullEntry {
-    int row;
-    int col;
-    double value;
-  };
+namespace {
+
+struct FullEntry {
+  int row;
+  int col;
+  double value;
+};
+
+// Iterates of the interior-point method for matrices of compile-time size N (Eigen::Dynamic
+// for any size): the registration SDP is 10 x 10, and fixed-size Eigen code there avoids the
+// overhead that dominates dynamic-size kernels on such small matrices. Products are
+// coefficient-based (lazyProduct): at these sizes the blocked GEMM path only adds overhead.
+template <int N>
+struct Iterates {
+  using Matrix = Eigen::Matrix<double, N, N>;
+  using Vector = Eigen::Matrix<double, N, 1>;
 
   void resize(int n, int m) {
     if (n == n_ && m == m_) return;
     n_ = n;
     m_ = m;
-    for (Eigen::MatrixXd* M : {&X, &S, &S_inv, &Rd, &G, &K, &dX, &dS, &dX_aff, &dS_aff, &T1, &T2,
-                               &trial, &best_X, &best_S}) {
+    for (Matrix* M : {&X, &S, &S_inv, &L_inv_X, &L_inv_S, &Rd, &G, &K, &B, &dX, &dS, &dX_aff, &dS_aff, &T1, &T2,
+                      &best_X, &best_S}) {
       M->resize(n, n);
     }
     for (Eigen::VectorXd* v : {&y, &dy, &rp, &base, &A_S_inv, &rhs, &Av, &best_y}) v->resize(m);
+    for (Vector* v : {&diagonal, &off_diagonal, &householder, &work}) v->resize(n);
     schur.resize(m, m);
-    llt_X = Eigen::LLT<Eigen::MatrixXd>(n);
-    llt_S = Eigen::LLT<Eigen::MatrixXd>(n);
+    llt_X = Eigen::LLT<Matrix>(n);
+    llt_S = Eigen::LLT<Matrix>(n);
     llt_H = Eigen::LLT<Eigen::MatrixXd>(m);
-    eigen = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(n);
   }
 
   void setConstraints(const std::vector<SparseSymmetricMatrix>& A) {
@@ -82,7 +92,7 @@ struct SdpSolver::Workspace {
   }
 
   // out_k = <A_k, M> = trace(A_k M), for any square M.
-  void applyA(const Eigen::MatrixXd& M, Eigen::VectorXd& out) const {
+  void applyA(const Matrix& M, Eigen::VectorXd& out) const {
     for (int k = 0; k < m_; ++k) {
       double sum = 0.0;
       for (const FullEntry& e : full[k]) sum += e.value * M(e.col, e.row);
@@ -91,59 +101,133 @@ struct SdpSolver::Workspace {
   }
 
   // Y = sum_k v_k A_k.
-  void applyAdjoint(const Eigen::VectorXd& v, Eigen::MatrixXd& Y) const {
+  void applyAdjoint(const Eigen::VectorXd& v, Matrix& Y) const {
     Y.setZero();
     for (int k = 0; k < m_; ++k) {
       for (const FullEntry& e : full[k]) Y(e.row, e.col) += v(k) * e.value;
     }
   }
 
-  // H_kl = trace(A_k X A_l S^-1) = sum over nonzeros A_k(p,q) A_l(r,s) X(q,r) S^-1(s,p).
+  // H_kl = trace(A_k X A_l S^-1) = <A_k, B_l> with B_l = X A_l S^-1 = sum over the nonzeros
+  // A_l(r, s) of A_l(r, s) X(:, r) S^-1(s, :): one outer product per nonzero of A_l.
   void formSchurComplement() {
-    for (int k = 0; k < m_; ++k) {
-      for (int l = k; l < m_; ++l) {
+    for (int l = 0; l < m_; ++l) {
+      B.setZero();
+      for (const FullEntry& e : full[l]) {
+        B.noalias() += (e.value * X.col(e.row)) * S_inv.col(e.col).transpose();
+      }
+      for (int k = 0; k < m_; ++k) {
         double sum = 0.0;
-        for (const FullEntry& a : full[k]) {
-          for (const FullEntry& b : full[l]) sum += a.value * b.value * X(a.col, b.row) * S_inv(b.col, a.row);
-        }
+        for (const FullEntry& a : full[k]) sum += a.value * B(a.col, a.row);
         schur(k, l) = sum;
-        schur(l, k) = sum;
+      }
+    }
+    schur = (0.5 * (schur + schur.transpose())).eval();
+  }
+
+  // L^-1 for a lower-triangular L, by forward substitution.
+  static void invertLower(const Matrix& L, Matrix& L_inv) {
+    const int n = static_cast<int>(L.rows());
+    L_inv.setZero();
+    for (int j = 0; j < n; ++j) {
+      L_inv(j, j) = 1.0 / L(j, j);
+      for (int i = j + 1; i < n; ++i) {
+        double sum = 0.0;
+        for (int k = j; k < i; ++k) sum += L(i, k) * L_inv(k, j);
+        L_inv(i, j) = -sum / L(i, i);
       }
     }
   }
 
-  // Largest alpha with L L^T + alpha D PSD (infinity when D is PSD), L the Cholesky factor.
-  double maxStep(const Eigen::LLT<Eigen::MatrixXd>& llt, const Eigen::MatrixXd& D) {
-    T1 = llt.matrixL().solve(D);
-    T2 = llt.matrixL().solve(T1.transpose());
-    eigen.compute(T2, Eigen::EigenvaluesOnly);
-    const double smallest = eigen.eigenvalues()(0);
-    return smallest >= 0.0 ? std::numeric_limits<double>::infinity() : -1.0 / smallest;
+  // min(1, fraction * alpha_max), alpha_max the largest alpha with L L^T + alpha D PSD:
+  // alpha_max = -1 / lambda_min(L^-1 D L^-T), with lambda_min bounded from below so that the
+  // step never overshoots the boundary of the cone.
+  double stepLength(const Matrix& L_inv, const Matrix& D, double fraction) {
+    T1.noalias() = L_inv.lazyProduct(D);
+    T2.noalias() = T1.lazyProduct(L_inv.transpose());
+    const double smallest = smallestEigenvalueLowerBound(T2, -fraction);
+    return smallest >= -fraction ? 1.0 : -fraction / smallest;
+  }
+
+  // A lower bound within 1e-5 (relative) of lambda_min(A), or `floor` when lambda_min >= floor,
+  // from a Householder tridiagonalisation and bisection on the Sturm count; A is overwritten.
+  double smallestEigenvalueLowerBound(Matrix& A, double floor) {
+    const int n = static_cast<int>(A.rows());
+    for (int k = 0; k + 2 < n; ++k) {
+      const int tail = n - k - 1;
+      auto x = A.col(k).segment(k + 1, tail);
+      const double norm_x = x.norm();
+      if (norm_x == 0.0) {
+        off_diagonal(k) = 0.0;
+        continue;
+      }
+      const double alpha = x(0) > 0.0 ? -norm_x : norm_x;
+      auto v = householder.head(tail);
+      v = x;
+      v(0) -= alpha;
+      v /= v.norm();
+      auto sub = A.block(k + 1, k + 1, tail, tail);
+      auto p = work.head(tail);
+      p.noalias() = sub.lazyProduct(v);
+      p -= v.dot(p) * v;
+      // sub <- H sub H with H = I - 2 v v^T: sub - 2 (v p^T + p v^T).
+      sub.noalias() -= 2.0 * (v * p.transpose() + p * v.transpose());
+      off_diagonal(k) = alpha;
+    }
+    for (int k = 0; k < n; ++k) diagonal(k) = A(k, k);
+    if (n >= 2) off_diagonal(n - 2) = A(n - 1, n - 2);
+    double lower = std::numeric_limits<double>::infinity();
+    double upper = -std::numeric_limits<double>::infinity();
+    for (int k = 0; k < n; ++k) {
+      const double radius = (k > 0 ? std::abs(off_diagonal(k - 1)) : 0.0) +
+                            (k + 1 < n ? std::abs(off_diagonal(k)) : 0.0);
+      lower = std::min(lower, diagonal(k) - radius);
+      upper = std::max(upper, diagonal(k) + radius);
+    }
+    auto countBelow = [&](double x) {
+      int count = 0;
+      double q = 1.0;
+      for (int k = 0; k < n; ++k) {
+        q = diagonal(k) - x - (k > 0 ? off_diagonal(k - 1) * off_diagonal(k - 1) / q : 0.0);
+        if (q == 0.0) q = -std::numeric_limits<double>::epsilon() * (std::abs(x) + 1e-300);
+        count += q < 0.0 ? 1 : 0;
+      }
+      return count;
+    };
+    if (countBelow(floor) == 0) return floor;
+    double high = std::min(upper, floor);
+    lower -= 1e-12 * std::max(high - lower, std::numeric_limits<double>::min());
+    while (high - lower > 1e-5 * std::max(std::abs(lower), std::numeric_limits<double>::min())) {
+      const double middle = 0.5 * (lower + high);
+      if (countBelow(middle) >= 1) {
+        high = middle;
+      } else {
+        lower = middle;
+      }
+    }
+    return lower;
   }
 
   int n_ = -1;
   int m_ = -1;
-  std::vector<std::vector<FullEntry>> full;
-  Eigen::MatrixXd X, S, S_inv, Rd, G, K, dX, dS, dX_aff, dS_aff, T1, T2, trial, best_X, best_S;
+  std::vector<std::vector<FullEntry>> full;  // both triangles of every A_k
+  Matrix X, S, S_inv, L_inv_X, L_inv_S, Rd, G, K, B, dX, dS, dX_aff, dS_aff, T1, T2, best_X,
+      best_S;
   Eigen::VectorXd y, dy, rp, base, A_S_inv, rhs, Av, best_y;
+  Vector diagonal, off_diagonal, householder, work;  // tridiagonalisation
   Eigen::MatrixXd schur;
-  Eigen::LLT<Eigen::MatrixXd> llt_X, llt_S, llt_H;
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen;
+  Eigen::LLT<Matrix> llt_X, llt_S;
+  Eigen::LLT<Eigen::MatrixXd> llt_H;
 };
 
-SdpSolver::SdpSolver(SdpSettings settings)
-    : settings_(settings), workspace_(std::make_unique<Workspace>()) {}
-SdpSolver::~SdpSolver() = default;
-SdpSolver::SdpSolver(SdpSolver&&) noexcept = default;
-SdpSolver& SdpSolver::operator=(SdpSolver&&) noexcept = default;
-
-SdpSolution SdpSolver::solve(const SdpProblem& problem) {
-  Workspace& w = *workspace_;
+template <int N>
+SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettings& settings) {
+  using Matrix = typename Iterates<N>::Matrix;
   const int n = static_cast<int>(problem.C.rows());
   const int m = static_cast<int>(problem.A.size());
   w.resize(n, m);
   w.setConstraints(problem.A);
-  const Eigen::MatrixXd& C = problem.C;
+  const Matrix C = problem.C;
   const Eigen::VectorXd& b = problem.b;
   const double norm_b = b.norm();
   const double norm_C = C.norm();
@@ -160,8 +244,8 @@ SdpSolution SdpSolver::solve(const SdpProblem& problem) {
     eta = std::max(eta, 1.0 + norm_A);
   }
   eta /= sqrt_n;
-  w.X = xi * Eigen::MatrixXd::Identity(n, n);
-  w.S = eta * Eigen::MatrixXd::Identity(n, n);
+  w.X = xi * Matrix::Identity(n, n);
+  w.S = eta * Matrix::Identity(n, n);
   w.y.setZero();
 
   SdpSolution solution;
@@ -218,26 +302,26 @@ SdpSolution SdpSolver::solve(const SdpProblem& problem) {
     if (!std::isfinite(primal_objective) || !std::isfinite(dual_objective)) {
       return finish(SdpStatus::kNumericalFailure, iteration, true);
     }
-    if (relative_gap <= settings_.gap_tolerance &&
-        primal_infeasibility <= settings_.feasibility_tolerance &&
-        dual_infeasibility <= settings_.feasibility_tolerance) {
+    if (relative_gap <= settings.gap_tolerance &&
+        primal_infeasibility <= settings.feasibility_tolerance &&
+        dual_infeasibility <= settings.feasibility_tolerance) {
       return finish(SdpStatus::kOptimal, iteration, false);
     }
     // Rays: b^T y growing while A^T y + S = C - Rd stays bounded proves primal infeasibility;
     // <C, X> falling while A(X) stays bounded proves dual infeasibility.
     if (dual_objective > 0.0 &&
-        dual_objective > settings_.infeasibility_ratio * (C - w.Rd).norm()) {
+        dual_objective > settings.infeasibility_ratio * (C - w.Rd).norm()) {
       return finish(SdpStatus::kPrimalInfeasible, iteration, false);
     }
     if (primal_objective < 0.0 &&
-        -primal_objective > settings_.infeasibility_ratio * w.Av.norm()) {
+        -primal_objective > settings.infeasibility_ratio * w.Av.norm()) {
       return finish(SdpStatus::kDualInfeasible, iteration, false);
     }
     keepBest(std::max({relative_gap, primal_infeasibility, dual_infeasibility}));
-    if (iterations_without_progress >= settings_.stall_iterations) {
+    if (iterations_without_progress >= settings.stall_iterations) {
       return finish(SdpStatus::kStalled, iteration, true);
     }
-    if (iteration >= settings_.max_iterations) {
+    if (iteration >= settings.max_iterations) {
       return finish(SdpStatus::kIterationLimit, iteration, true);
     }
 
@@ -246,10 +330,17 @@ SdpSolution SdpSolver::solve(const SdpProblem& problem) {
     if (w.llt_S.info() != Eigen::Success || w.llt_X.info() != Eigen::Success) {
       return finish(SdpStatus::kNumericalFailure, iteration, true);
     }
-    w.S_inv.setIdentity();
-    w.llt_S.solveInPlace(w.S_inv);
+    w.invertLower(w.llt_S.matrixL(), w.L_inv_S);
+    w.invertLower(w.llt_X.matrixL(), w.L_inv_X);
+    w.S_inv.noalias() = w.L_inv_S.transpose().lazyProduct(w.L_inv_S);
     w.formSchurComplement();
+    // Near the optimum X approaches low rank and H loses definiteness to rounding: retry with
+    // a diagonal shift growing from the rounding level.
     w.llt_H.compute(w.schur);
+    for (double shift = 1e-14; w.llt_H.info() != Eigen::Success && shift < 1e-6; shift *= 100.0) {
+      w.schur.diagonal().array() += shift * w.schur.diagonal().maxCoeff();
+      w.llt_H.compute(w.schur);
+    }
     if (w.llt_H.info() != Eigen::Success) {
       return finish(SdpStatus::kNumericalFailure, iteration, true);
     }
@@ -257,8 +348,8 @@ SdpSolution SdpSolver::solve(const SdpProblem& problem) {
 
     // HKM: dX = sigma mu S^-1 - X - X dS S^-1 (- dX_aff dS_aff S^-1), dS = Rd - A^T dy, and
     // A(dX) = rp gives H dy = b + A(X Rd S^-1) - sigma mu A(S^-1) (+ A(dX_aff dS_aff S^-1)).
-    w.T1.noalias() = w.X * w.Rd;
-    w.G.noalias() = w.T1 * w.S_inv;
+    w.T1.noalias() = w.X.lazyProduct(w.Rd);
+    w.G.noalias() = w.T1.lazyProduct(w.S_inv);
     w.applyA(w.G, w.base);
     w.base += b;
     w.applyA(w.S_inv, w.A_S_inv);
@@ -266,16 +357,16 @@ SdpSolution SdpSolver::solve(const SdpProblem& problem) {
     auto direction = [&](double sigma_mu, bool corrector) {
       w.rhs = w.base - sigma_mu * w.A_S_inv;
       if (corrector) {
-        w.T1.noalias() = w.dX_aff * w.dS_aff;
-        w.K.noalias() = w.T1 * w.S_inv;
+        w.T1.noalias() = w.dX_aff.lazyProduct(w.dS_aff);
+        w.K.noalias() = w.T1.lazyProduct(w.S_inv);
         w.applyA(w.K, w.Av);
         w.rhs += w.Av;
       }
       w.dy = w.llt_H.solve(w.rhs);
       w.applyAdjoint(w.dy, w.dS);
       w.dS = w.Rd - w.dS;
-      w.T1.noalias() = w.X * w.dS;
-      w.T2.noalias() = w.T1 * w.S_inv;
+      w.T1.noalias() = w.X.lazyProduct(w.dS);
+      w.T2.noalias() = w.T1.lazyProduct(w.S_inv);
       w.dX = sigma_mu * w.S_inv - w.X - w.T2;
       if (corrector) w.dX -= w.K;
       w.T1 = 0.5 * (w.dX + w.dX.transpose());
@@ -284,16 +375,16 @@ SdpSolution SdpSolver::solve(const SdpProblem& problem) {
 
     // Predictor (sigma = 0), then Mehrotra's centring sigma = (mu_aff / mu)^3 with the corrector.
     direction(0.0, false);
-    const double alpha_p_aff = std::min(1.0, w.maxStep(w.llt_X, w.dX));
-    const double alpha_d_aff = std::min(1.0, w.maxStep(w.llt_S, w.dS));
+    const double alpha_p_aff = w.stepLength(w.L_inv_X, w.dX, 1.0);
+    const double alpha_d_aff = w.stepLength(w.L_inv_S, w.dS, 1.0);
     const double mu_aff =
         (w.X + alpha_p_aff * w.dX).cwiseProduct(w.S + alpha_d_aff * w.dS).sum() / n;
     const double sigma = std::clamp(std::pow(mu_aff / mu, 3.0), 0.0, 1.0);
     w.dX_aff = w.dX;
     w.dS_aff = w.dS;
     direction(sigma * mu, true);
-    const double alpha_p = std::min(1.0, settings_.step_fraction * w.maxStep(w.llt_X, w.dX));
-    const double alpha_d = std::min(1.0, settings_.step_fraction * w.maxStep(w.llt_S, w.dS));
+    const double alpha_p = w.stepLength(w.L_inv_X, w.dX, settings.step_fraction);
+    const double alpha_d = w.stepLength(w.L_inv_S, w.dS, settings.step_fraction);
     if (!std::isfinite(alpha_p) || !std::isfinite(alpha_d)) {
       return finish(SdpStatus::kNumericalFailure, iteration, true);
     }
@@ -301,6 +392,24 @@ SdpSolution SdpSolver::solve(const SdpProblem& problem) {
     w.y += alpha_d * w.dy;
     w.S += alpha_d * w.dS;
   }
+}
+
+}  // namespace
+
+struct SdpSolver::Workspace {
+  Iterates<10> registration_size;
+  Iterates<Eigen::Dynamic> any_size;
+};
+
+SdpSolver::SdpSolver(SdpSettings settings)
+    : settings_(settings), workspace_(std::make_unique<Workspace>()) {}
+SdpSolver::~SdpSolver() = default;
+SdpSolver::SdpSolver(SdpSolver&&) noexcept = default;
+SdpSolver& SdpSolver::operator=(SdpSolver&&) noexcept = default;
+
+SdpSolution SdpSolver::solve(const SdpProblem& problem) {
+  if (problem.C.rows() == 10) return solveWith(workspace_->registration_size, problem, settings_);
+  return solveWith(workspace_->any_size, problem, settings_);
 }
 
 }  // namespace certreg
