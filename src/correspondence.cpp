@@ -55,7 +55,8 @@ Eigen::Matrix3d metricMatrix(const Correspondence& c) {
   return Eigen::Matrix3d::Zero();
 }
 
-double squaredDistance(const Correspondence& c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+double squaredDistance(const Correspondence& c, const Eigen::Matrix3d& R,
+                       const Eigen::Vector3d& t) {
   const Eigen::Vector3d e = R * c.source_point + t - c.target_point;
   if (c.information) return c.weight * e.dot(*c.information * e);
   switch (c.type) {
@@ -114,7 +115,8 @@ std::optional<const char*> validateCorrespondence(const Correspondence& c) {
       return "information matrix is not symmetric";
     }
     const double smallest =
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(info, Eigen::EigenvaluesOnly).eigenvalues()(0);
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(info, Eigen::EigenvaluesOnly)
+            .eigenvalues()(0);
     if (smallest < -1e-12 * scale) return "information matrix is not positive semidefinite";
     return std::nullopt;
   }

@@ -86,13 +86,16 @@ CorrespondenceFile readCorrespondenceFile(const std::string& path) {
   return parseCorrespondences(stream);
 }
 
-void writeCorrespondences(std::ostream& output, const std::vector<Correspondence>& correspondences) {
+void writeCorrespondences(std::ostream& output,
+                          const std::vector<Correspondence>& correspondences) {
   const auto precision = output.precision(17);
   auto write = [&output](const Eigen::Vector3d& v) {
     output << ' ' << v.x() << ' ' << v.y() << ' ' << v.z();
   };
   for (const Correspondence& c : correspondences) {
-    output << (c.type == PrimitiveType::kPoint ? "point" : c.type == PrimitiveType::kLine ? "line" : "plane");
+    output << (c.type == PrimitiveType::kPoint  ? "point"
+               : c.type == PrimitiveType::kLine ? "line"
+                                                : "plane");
     write(c.source_point);
     write(c.target_point);
     if (c.type != PrimitiveType::kPoint) write(c.target_direction);

@@ -185,9 +185,10 @@ Eigen::Vector3d optimalTranslation(const QuadraticForm& form, const MarginalForm
                                    const Eigen::Matrix3d& R) {
   const Eigen::Vector3d rhs = -marginal.M_tr * homogeneousRotation(R);
   // Minimum-norm solution when M_tt is singular: the pose is then one of many.
-  const Eigen::Vector3d t_centred = marginal.translation_observable
-                                        ? Eigen::Vector3d(marginal.M_tt.llt().solve(rhs))
-                                        : Eigen::Vector3d(marginal.M_tt.completeOrthogonalDecomposition().solve(rhs));
+  const Eigen::Vector3d t_centred =
+      marginal.translation_observable
+          ? Eigen::Vector3d(marginal.M_tt.llt().solve(rhs))
+          : Eigen::Vector3d(marginal.M_tt.completeOrthogonalDecomposition().solve(rhs));
   return t_centred - R * form.source_centroid + form.target_centroid;
 }
 

@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <Eigen/QR>
 #include <chrono>
 #include <cmath>
@@ -41,11 +42,23 @@ std::string RegistrationResult::message() const {
 
 namespace {
 
-constexpr int kMinimumEffectiveCount = 7;  // paper sec. 5, after Ramalingam and Taguchi
+constexpr int kMinimumEffectiveCount = 7;     // paper sec. 5, after Ramalingam and Taguchi
+constexpr double kNearNullEigenvalue = 1e-8;  // of the normalised Z, for polishing
 
 double evaluate(const Matrix10d& Q, const Eigen::Matrix3d& R) {
   const Vector10d r = homogeneousRotation(R);
   return r.dot(Q * r);
+}
+
+// ||grad f(R exp([w]x))|| at w = 0.
+double gradientNorm(const Matrix10d& Q, const Eigen::Matrix3d& R) {
+  const Eigen::Matrix<double, 9, 1> g = (Q * homogeneousRotation(R)).head<9>();
+  Eigen::Vector3d gradient;
+  for (int a = 0; a < 3; ++a) {
+    const Eigen::Matrix3d RE = R * skew(Eigen::Vector3d::Unit(a));
+    gradient(a) = 2.0 * Eigen::Map<const Eigen::Matrix<double, 9, 1>>(RE.data()).dot(g);
+  }
+  return gradient.norm();
 }
 
 Eigen::Matrix3d unvec(const Eigen::Ref<const Eigen::Matrix<double, 9, 1>>& r) {
@@ -90,19 +103,46 @@ Bound lowerBound(const Matrix10d& Q, const SdpProblem& problem, const Eigen::Vec
 }
 
 // Dual polishing (notes sec. 3): the least-norm correction of the multipliers that puts r~ in
-// the null space of Z(y), i.e. sum_k y_k A_k r~ = Q r~. Then gamma = f(R).
+// the null space of Z(y), i.e. sum_k y_k A_k r~ = Q r~, so that gamma = f(R). Directions u
+// (orthogonal to r~) along which Z is already about singular keep their Rayleigh quotient,
+// u^T dZ u = 0, so that the correction does not push them negative.
 Eigen::VectorXd polishMultipliers(const Matrix10d& Q, const SdpProblem& problem,
-                                  const Eigen::VectorXd& y, const Vector10d& r) {
+                                  const Eigen::VectorXd& y, const Vector10d& r,
+                                  const std::vector<Vector10d>& near_null) {
   const Eigen::Index m = y.size();
-  Eigen::Matrix<double, 10, Eigen::Dynamic> B = Eigen::Matrix<double, 10, Eigen::Dynamic>::Zero(10, m);
+  const Eigen::Index rows = 10 + static_cast<Eigen::Index>(near_null.size());
+  Eigen::MatrixXd B = Eigen::MatrixXd::Zero(rows, m);
+  Eigen::VectorXd residual = Eigen::VectorXd::Zero(rows);
   for (Eigen::Index k = 0; k < m; ++k) {
-    for (const SparseSymmetricMatrix::Entry& e : problem.A[static_cast<std::size_t>(k)].entries) {
+    const SparseSymmetricMatrix& A = problem.A[static_cast<std::size_t>(k)];
+    for (const SparseSymmetricMatrix::Entry& e : A.entries) {
       B(e.row, k) += e.value * r(e.col);
       if (e.row != e.col) B(e.col, k) += e.value * r(e.row);
     }
+    for (std::size_t j = 0; j < near_null.size(); ++j) {
+      B(10 + static_cast<Eigen::Index>(j), k) = A.dot(near_null[j] * near_null[j].transpose());
+    }
   }
-  const Vector10d residual = Q * r - B * y;
+  residual.head<10>() = Q * r - B.topRows<10>() * y;
   return y + B.completeOrthogonalDecomposition().solve(residual);
+}
+
+// Whether a local search from the 24 rotations of the cube's symmetry group reaches, at least
+// a milliradian away from R_optimal, a rotation of cost at most `cost_limit`.
+bool hasDistinctOptimum(const Matrix10d& Q, const Eigen::Matrix3d& R_optimal, double cost_limit,
+                        int refinement_iterations) {
+  for (int permutation = 0; permutation < 6; ++permutation) {
+    static constexpr int kAxes[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2},
+                                        {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
+    for (int signs = 0; signs < 8; ++signs) {
+      Eigen::Matrix3d start = Eigen::Matrix3d::Zero();
+      for (int i = 0; i < 3; ++i) start(i, kAxes[permutation][i]) = (signs >> i) & 1 ? -1.0 : 1.0;
+      if (start.determinant() < 0.0) continue;
+      const Eigen::Matrix3d R = refineRotation(Q, start, refinement_iterations);
+      if (evaluate(Q, R) <= cost_limit && geodesicAngle(R, R_optimal) > 1e-3) return true;
+    }
+  }
+  return false;
 }
 
 }  // namespace
@@ -112,6 +152,7 @@ Eigen::Matrix3d refineRotation(const Matrix10d& Q, const Eigen::Matrix3d& R_init
   const Eigen::Matrix<double, 9, 9> Q_rr = Q.topLeftCorner<9, 9>();
   Eigen::Matrix3d R = R_initial;
   double cost = evaluate(Q, R);
+  const double cost_resolution = 64.0 * std::numeric_limits<double>::epsilon() * Q.norm();
   for (int iteration = 0; iteration < max_iterations; ++iteration) {
     // f(R exp([w]x)): gradient 2 J^T g and Hessian 2 J^T Q_rr J + 2 g^T d2r, with
     // J_a = vec(R [e_a]x), d2r_ab = vec(R ([e_a]x [e_b]x + [e_b]x [e_a]x) / 2), g = (Q r~)_{1:9}.
@@ -135,16 +176,20 @@ Eigen::Matrix3d refineRotation(const Matrix10d& Q, const Eigen::Matrix3d& R_init
     }
     // Levenberg safeguard when the Hessian is not positive definite.
     const double smallest =
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(hessian, Eigen::EigenvaluesOnly).eigenvalues()(0);
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(hessian, Eigen::EigenvaluesOnly)
+            .eigenvalues()(0);
     const double scale = std::max(hessian.norm(), std::numeric_limits<double>::min());
     if (smallest <= 1e-12 * scale) hessian.diagonal().array() += 1e-6 * scale - smallest;
     Eigen::Vector3d step = -hessian.ldlt().solve(gradient);
+    // Accept a step that lowers the cost or, where the cost no longer resolves the change
+    // (near a zero-cost optimum), one that does not raise it and shrinks the gradient.
     bool accepted = false;
     for (int halving = 0; halving < 20 && step.allFinite(); ++halving, step *= 0.5) {
       const Eigen::Matrix3d candidate = projectToSO3(R * expSO3(step));
       const double candidate_cost = evaluate(Q, candidate);
-      if (candidate_cost <= cost) {
-        accepted = candidate_cost < cost;
+      if (candidate_cost < cost || (candidate_cost <= cost + cost_resolution &&
+                                    gradientNorm(Q, candidate) < gradient.norm())) {
+        accepted = true;
         R = candidate;
         cost = candidate_cost;
         break;
@@ -243,11 +288,14 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   // Recovery (eq. 17): null vector of Z*, and the leading eigenvector of X* (the same at a
   // tight optimum); each is dehomogenised, projected onto SO(3) and refined locally.
   std::vector<Eigen::Matrix3d> candidates;
-  if (solution.S.allFinite() && solution.X.allFinite()) {
-    const Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_Z(Matrix10d(solution.S));
-    const Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_X(Matrix10d(solution.X));
-    for (const Vector10d& v : {Vector10d(eigen_Z.eigenvectors().col(0)),
-                               Vector10d(eigen_X.eigenvectors().col(9))}) {
+  const bool have_solution = solution.S.allFinite() && solution.X.allFinite();
+  Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_Z;
+  Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_X;
+  if (have_solution) {
+    eigen_Z.compute(Matrix10d(solution.S));
+    eigen_X.compute(Matrix10d(solution.X));  // leading eigenvector: the other candidate
+    for (const Vector10d& v :
+         {Vector10d(eigen_Z.eigenvectors().col(0)), Vector10d(eigen_X.eigenvectors().col(9))}) {
       if (const auto R = dehomogenise(v)) candidates.push_back(*R);
     }
   }
@@ -273,24 +321,40 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   const Vector10d r = homogeneousRotation(result.R_target_source);
   const long double cost = r.cast<long double>().dot(Q.cast<long double>() * r.cast<long double>());
   Bound bound;
-  if (solution.y.allFinite() && solution.y.size() == static_cast<Eigen::Index>(problem.A.size())) {
+  if (have_solution && solution.y.allFinite() &&
+      solution.y.size() == static_cast<Eigen::Index>(problem.A.size())) {
     bound = lowerBound(Q, problem, solution.y);
-    const Eigen::VectorXd polished = polishMultipliers(Q, problem, solution.y, r);
+    std::vector<Vector10d> near_null;
+    const Vector10d r_unit = r.normalized();
+    for (int i = 0; i < 10 && eigen_Z.eigenvalues()(i) <= kNearNullEigenvalue; ++i) {
+      Vector10d u = eigen_Z.eigenvectors().col(i);
+      u -= u.dot(r_unit) * r_unit;
+      if (u.norm() > 0.5) near_null.push_back(u.normalized());
+    }
+    const Eigen::VectorXd polished = polishMultipliers(Q, problem, solution.y, r, near_null);
     if (polished.allFinite()) {
       const Bound polished_bound = lowerBound(Q, problem, polished);
       if (polished_bound.value > bound.value) bound = polished_bound;
     }
   }
   result.cost = static_cast<double>(cost) * scale;
-  result.lower_bound = static_cast<double>(bound.value) * scale;
+  // f* <= cost always, so clamping a bound that rounding lifted above the cost keeps it valid.
+  result.lower_bound = static_cast<double>(std::min(bound.value, cost)) * scale;
   result.min_eigenvalue = static_cast<double>(bound.min_eigenvalue) * scale;
   result.second_eigenvalue = static_cast<double>(bound.second_eigenvalue) * scale;
   const long double gap = cost - bound.value;
   result.relative_gap = cost > 0.0L ? static_cast<double>(std::max(gap, 0.0L) / cost)
                                     : (gap > 0.0L ? std::numeric_limits<double>::infinity() : 0.0);
 
+  // Not unique: Z has a second null direction and another rotation reaches the optimal cost
+  // within the certificate's tolerance. A second null direction alone is not enough: strict
+  // complementarity may fail at a unique optimum, and noise-free problems have many.
+  const double cost_tolerance = std::max(settings_.certify_relative_gap * static_cast<double>(cost),
+                                         settings_.certify_absolute_gap);
   if (std::isfinite(static_cast<double>(bound.value)) &&
-      bound.second_eigenvalue <= settings_.degeneracy_tolerance) {
+      bound.second_eigenvalue <= settings_.degeneracy_tolerance &&
+      hasDistinctOptimum(Q, result.R_target_source, static_cast<double>(cost) + cost_tolerance,
+                         settings_.refinement_iterations)) {
     return finish(RegistrationStatus::kDegenerate,
                   "rotation not unique: second eigenvalue of Z is about zero");
   }

@@ -68,8 +68,8 @@ struct Iterates {
     if (n == n_ && m == m_) return;
     n_ = n;
     m_ = m;
-    for (Matrix* M : {&X, &S, &S_inv, &L_inv_X, &L_inv_S, &Rd, &G, &K, &B, &dX, &dS, &dX_aff, &dS_aff, &T1, &T2,
-                      &best_X, &best_S}) {
+    for (Matrix* M : {&X, &S, &S_inv, &L_inv_X, &L_inv_S, &Rd, &G, &K, &B, &dX, &dS, &dX_aff,
+                      &dS_aff, &T1, &T2, &best_X, &best_S}) {
       M->resize(n, n);
     }
     for (Eigen::VectorXd* v : {&y, &dy, &rp, &base, &A_S_inv, &rhs, &Av, &best_y}) v->resize(m);
@@ -211,8 +211,7 @@ struct Iterates {
   int n_ = -1;
   int m_ = -1;
   std::vector<std::vector<FullEntry>> full;  // both triangles of every A_k
-  Matrix X, S, S_inv, L_inv_X, L_inv_S, Rd, G, K, B, dX, dS, dX_aff, dS_aff, T1, T2, best_X,
-      best_S;
+  Matrix X, S, S_inv, L_inv_X, L_inv_S, Rd, G, K, B, dX, dS, dX_aff, dS_aff, T1, T2, best_X, best_S;
   Eigen::VectorXd y, dy, rp, base, A_S_inv, rhs, Av, best_y;
   Vector diagonal, off_diagonal, householder, work;  // tridiagonalisation
   Eigen::MatrixXd schur;
@@ -252,7 +251,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
   double best_merit = std::numeric_limits<double>::infinity();
   int iterations_without_progress = 0;
   auto keepBest = [&](double merit) {
-    if (merit < 0.5 * best_merit) {
+    if (merit < 0.9 * best_merit) {
       iterations_without_progress = 0;
     } else {
       ++iterations_without_progress;
@@ -263,6 +262,10 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
       w.best_S = w.S;
       w.best_y = w.y;
     }
+  };
+  // A factorisation that fails once the iterates are already accurate is the precision floor.
+  auto failure = [&] {
+    return best_merit <= 1e-8 ? SdpStatus::kStalled : SdpStatus::kNumericalFailure;
   };
   auto finish = [&](SdpStatus status, int iterations, bool use_best) {
     solution.status = status;
@@ -281,9 +284,9 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     solution.dual_objective = b.dot(w.y);
     solution.primal_infeasibility = (w.Av - b).norm() / (1.0 + norm_b);
     solution.dual_infeasibility = (C - w.S - w.Rd).norm() / (1.0 + norm_C);
-    solution.relative_gap = std::abs(solution.primal_objective - solution.dual_objective) /
-                            (1.0 + std::abs(solution.primal_objective) +
-                             std::abs(solution.dual_objective));
+    solution.relative_gap =
+        std::abs(solution.primal_objective - solution.dual_objective) /
+        (1.0 + std::abs(solution.primal_objective) + std::abs(solution.dual_objective));
     return solution;
   };
 
@@ -309,12 +312,10 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     }
     // Rays: b^T y growing while A^T y + S = C - Rd stays bounded proves primal infeasibility;
     // <C, X> falling while A(X) stays bounded proves dual infeasibility.
-    if (dual_objective > 0.0 &&
-        dual_objective > settings.infeasibility_ratio * (C - w.Rd).norm()) {
+    if (dual_objective > 0.0 && dual_objective > settings.infeasibility_ratio * (C - w.Rd).norm()) {
       return finish(SdpStatus::kPrimalInfeasible, iteration, false);
     }
-    if (primal_objective < 0.0 &&
-        -primal_objective > settings.infeasibility_ratio * w.Av.norm()) {
+    if (primal_objective < 0.0 && -primal_objective > settings.infeasibility_ratio * w.Av.norm()) {
       return finish(SdpStatus::kDualInfeasible, iteration, false);
     }
     keepBest(std::max({relative_gap, primal_infeasibility, dual_infeasibility}));
@@ -328,7 +329,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     w.llt_S.compute(w.S);
     w.llt_X.compute(w.X);
     if (w.llt_S.info() != Eigen::Success || w.llt_X.info() != Eigen::Success) {
-      return finish(SdpStatus::kNumericalFailure, iteration, true);
+      return finish(failure(), iteration, true);
     }
     w.invertLower(w.llt_S.matrixL(), w.L_inv_S);
     w.invertLower(w.llt_X.matrixL(), w.L_inv_X);
@@ -342,7 +343,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
       w.llt_H.compute(w.schur);
     }
     if (w.llt_H.info() != Eigen::Success) {
-      return finish(SdpStatus::kNumericalFailure, iteration, true);
+      return finish(failure(), iteration, true);
     }
     const double mu = w.X.cwiseProduct(w.S).sum() / n;
 

@@ -57,8 +57,7 @@ SyntheticProblem generateProblem(const SyntheticSettings& settings, std::mt19937
   auto measured = [&](const Eigen::Vector3d& on_primitive) {
     const Eigen::Vector3d noisy =
         on_primitive + settings.sigma * Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
-    return Eigen::Vector3d(problem.R_target_source.transpose() *
-                           (noisy - problem.t_target_source));
+    return Eigen::Vector3d(problem.R_target_source.transpose() * (noisy - problem.t_target_source));
   };
   std::uniform_real_distribution<double> offset(-settings.radius, settings.radius);
   for (int i = 0; i < settings.mix.points; ++i) {

@@ -1,1 +1,29 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+add_executable(certreg_tests
+  oracle.cpp
+  test_quadratic_form.cpp
+  test_relaxation.cpp
+  test_sdp_solver.cpp
+  test_registration.cpp
+  test_random_problems.cpp
+  test_bad_input.cpp
+  test_correspondence_file.cpp)
+target_link_libraries(certreg_tests PRIVATE certreg::certreg GTest::gtest_main certreg_warnings)
+target_compile_definitions(certreg_tests PRIVATE
+  CERTREG_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  CERTREG_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+gtest_discover_tests(certreg_tests DISCOVERY_TIMEOUT 60)
+
+if(CERTREG_BUILD_APPS)
+  add_executable(certreg_cli_tests test_cli.cpp)
+  target_link_libraries(certreg_cli_tests PRIVATE GTest::gtest_main certreg_warnings)
+  find_package(nlohmann_json 3 REQUIRED)
+  target_link_libraries(certreg_cli_tests PRIVATE nlohmann_json::nlohmann_json certreg::certreg)
+  target_compile_definitions(certreg_cli_tests PRIVATE
+    CERTREG_CLI="$<TARGET_FILE:certreg_app>"
+    CERTREG_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+  add_dependencies(certreg_cli_tests certreg_app)
+  gtest_discover_tests(certreg_cli_tests DISCOVERY_TIMEOUT 60)
+endif()

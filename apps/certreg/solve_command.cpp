@@ -22,8 +22,8 @@ struct SolveOptions {
 nlohmann::json toJson(const std::string& file, const RegistrationResult& result) {
   nlohmann::json rotation = nlohmann::json::array();
   for (int i = 0; i < 3; ++i) {
-    rotation.push_back({result.R_target_source(i, 0), result.R_target_source(i, 1),
-                        result.R_target_source(i, 2)});
+    rotation.push_back(
+        {result.R_target_source(i, 0), result.R_target_source(i, 1), result.R_target_source(i, 2)});
   }
   nlohmann::json out = {
       {"file", file},
@@ -82,9 +82,10 @@ int runSolve(const SolveOptions& options) {
     } else {
       result = registration.solve(file.correspondences);
       if (result.status == RegistrationStatus::kInvalidInput) {
-        error = path + (result.offending_index
-                            ? ":" + std::to_string(file.line_numbers[*result.offending_index])
-                            : std::string()) +
+        error = path +
+                (result.offending_index
+                     ? ":" + std::to_string(file.line_numbers[*result.offending_index])
+                     : std::string()) +
                 ": " + result.reason;
       }
     }
@@ -110,8 +111,7 @@ Command addSolveCommand(CLI::App& app) {
   auto options = std::make_shared<SolveOptions>();
   CLI::App* command = app.add_subcommand(
       "solve", "Register correspondence files with a certificate of global optimality");
-  command->add_option("files", options->files, "Correspondence files (see README)")
-      ->required();
+  command->add_option("files", options->files, "Correspondence files (see README)")->required();
   command->add_option("--relaxation", options->relaxation, "Relaxation of the rotation set")
       ->check(CLI::IsMember({"strengthened", "olsson"}));
   command->add_flag("--json", options->json, "One JSON object per file, one per line");

@@ -18,7 +18,7 @@ struct Correspondence {
   Eigen::Vector3d target_point = Eigen::Vector3d::Zero();  // y, any point of the primitive
   /// Line direction or plane normal (target frame); need not be unit, must not be zero.
   Eigen::Vector3d target_direction = Eigen::Vector3d::Zero();
-  double weight = 1.0;  // >= 0
+  double weight = 1.0;                         // >= 0
   std::optional<Eigen::Matrix3d> information;  // symmetric PSD; replaces C when set
 
   static Correspondence pointToPoint(const Eigen::Vector3d& x, const Eigen::Vector3d& y,

@@ -42,9 +42,9 @@ struct RegistrationResult {
   RelaxationType relaxation = RelaxationType::kStrengthened;
   Eigen::Matrix3d R_target_source = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t_target_source = Eigen::Vector3d::Zero();
-  double cost = 0.0;         // f(R, t), the summed weighted squared distances
-  double lower_bound = 0.0;  // rigorous: f* >= lower_bound
-  double relative_gap = 0.0; // (cost - lower_bound) / cost; 0 when both vanish
+  double cost = 0.0;               // f(R, t), the summed weighted squared distances
+  double lower_bound = 0.0;        // rigorous: f* >= lower_bound
+  double relative_gap = 0.0;       // (cost - lower_bound) / cost; 0 when both vanish
   double min_eigenvalue = 0.0;     // of the dual matrix Z
   double second_eigenvalue = 0.0;  // of Z; about zero when the rotation is not unique
   int effective_count = 0;         // m_hat, eq. 18

@@ -37,9 +37,9 @@ struct SdpSettings {
   double gap_tolerance = 1e-10;          // |pobj - dobj| / (1 + |pobj| + |dobj|)
   double feasibility_tolerance = 1e-10;  // relative primal and dual residuals
   int max_iterations = 60;
-  double step_fraction = 0.98;      // fraction of the step to the boundary of the cone
-  int stall_iterations = 4;         // iterations without progress before giving up
-  double infeasibility_ratio = 1e8; // ray detection threshold for infeasibility
+  double step_fraction = 0.98;       // fraction of the step to the boundary of the cone
+  int stall_iterations = 8;          // iterations without a 10% gain before giving up
+  double infeasibility_ratio = 1e8;  // ray detection threshold for infeasibility
 };
 
 enum class SdpStatus {

@@ -1,0 +1,129 @@
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "certreg/so3.hpp"
+
+namespace {
+
+struct CliRun {
+  int exit_code;
+  std::string out;
+  std::string err;
+};
+
+// Runs the certreg executable with the given arguments, capturing stdout and stderr.
+CliRun runCli(const std::string& arguments) {
+  const std::string err_path = testing::TempDir() + "certreg_cli_stderr.txt";
+  const std::string command = std::string(CERTREG_CLI) + " " + arguments + " 2>" + err_path;
+  FILE* pipe = popen(command.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buffer{};
+  for (std::size_t n; (n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0;)
+    out.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  std::ifstream err_file(err_path);
+  std::stringstream err;
+  err << err_file.rdbuf();
+  return {WEXITSTATUS(status), out, err.str()};
+}
+
+std::string writeTemp(const std::string& name, const std::string& text) {
+  const std::string path = testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+TEST(Cli, SolveJsonCertifiesTheSpaceStationOptimum) {
+  const std::string path = std::string(CERTREG_SHARED_DATA_DIR) + "/space_station.txt";
+  if (!std::ifstream(path)) GTEST_SKIP() << "shared data not found at " << path;
+  const CliRun run = runCli("solve --json " + path);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json result = nlohmann::json::parse(run.out);
+  EXPECT_EQ(result["status"], "certified");
+  EXPECT_EQ(result["relaxation"], "strengthened");
+  EXPECT_NEAR(result["cost"].get<double>(), 0.0147391206, 1e-8 * 0.0147391206);
+  Eigen::Matrix3d R;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) R(i, j) = result["rotation"][i][j].get<double>();
+  }
+  Eigen::Matrix3d R_reference;
+  R_reference << -0.99775967, 0.0668582, -0.00237206, -0.06687024, -0.99774695, 0.00542251,
+      -0.00200417, 0.00556898, 0.99998248;
+  EXPECT_LE(certreg::geodesicAngle(R, certreg::projectToSO3(R_reference)) * 180.0 / M_PI, 1e-6);
+  for (const char* key : {"file", "translation", "lower_bound", "relative_gap", "min_eigenvalue",
+                          "second_eigenvalue", "m_hat", "iterations", "solve_time_us"}) {
+    EXPECT_TRUE(result.contains(key)) << key;
+  }
+  EXPECT_FALSE(result.contains("error"));
+}
+
+TEST(Cli, MalformedFileIsReportedAndTheOthersStillSolved) {
+  const std::string good = writeTemp("good.txt", "");
+  ASSERT_EQ(runCli("generate --mhat 12 --sigma 0.1 --seed 3 -o " + good).exit_code, 0);
+  const std::string bad = writeTemp("bad.txt", "point 1 2 3 4 5 6\npoint 1 2 3 4 5\n");
+  const std::string zero = writeTemp("zero.txt",
+                                     "point 0 0 0 0 0 0\npoint 1 0 0 1 0 0\n\n"
+                                     "plane 0 1 0 0 1 0 0 0 0\npoint 0 0 1 0 0 1\n");
+  const CliRun run = runCli("solve --json " + bad + " " + good + " " + zero);
+  EXPECT_EQ(run.exit_code, 2);
+  std::istringstream lines(run.out);
+  std::string line;
+  std::getline(lines, line);
+  nlohmann::json first = nlohmann::json::parse(line);
+  EXPECT_EQ(first["status"], "invalid_input");
+  EXPECT_EQ(first["error"], bad + ":2: 'point' takes 6 numbers and an optional weight, got 5");
+  std::getline(lines, line);
+  EXPECT_EQ(nlohmann::json::parse(line)["status"], "certified");
+  std::getline(lines, line);
+  nlohmann::json third = nlohmann::json::parse(line);
+  EXPECT_EQ(third["status"], "invalid_input");
+  EXPECT_EQ(third["error"], zero + ":4: zero plane normal");
+  EXPECT_NE(run.err.find(bad + ":2: 'point' takes 6 numbers"), std::string::npos);
+  EXPECT_NE(run.err.find(zero + ":4: zero plane normal"), std::string::npos);
+}
+
+TEST(Cli, GeneratedProblemRecordsTheTruePoseAndSolvesToIt) {
+  const std::string path = writeTemp("noise_free.txt", "");
+  ASSERT_EQ(
+      runCli("generate --points 1 --lines 2 --planes 3 --sigma 0 --seed 9 -o " + path).exit_code,
+      0);
+  std::ifstream file(path);
+  std::string header;
+  std::getline(file, header);
+  EXPECT_NE(header.find("1 points, 2 lines, 3 planes (m_hat 10)"), std::string::npos) << header;
+  std::string rotation_line;
+  std::getline(file, rotation_line);
+  std::istringstream rotation_words(rotation_line.substr(rotation_line.find(':') + 1));
+  Eigen::Matrix3d R_true;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) rotation_words >> R_true(i, j);
+  }
+  const CliRun run = runCli("solve --json " + path);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json result = nlohmann::json::parse(run.out);
+  EXPECT_EQ(result["status"], "certified");
+  Eigen::Matrix3d R;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) R(i, j) = result["rotation"][i][j].get<double>();
+  }
+  EXPECT_LE(certreg::geodesicAngle(R, R_true), 1e-9);
+}
+
+TEST(Cli, UnreadableFileAndBadOptions) {
+  CliRun run = runCli("solve /nonexistent/x.txt");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("/nonexistent/x.txt:0: cannot open file"), std::string::npos) << run.err;
+  run = runCli("solve --relaxation nonsense /nonexistent/x.txt");
+  EXPECT_EQ(run.exit_code, 2);
+  run = runCli("");
+  EXPECT_EQ(run.exit_code, 2);
+}
+
+}  // namespace

@@ -1,0 +1,74 @@
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "certreg/correspondence_file.hpp"
+#include "certreg/synthetic.hpp"
+
+namespace certreg {
+namespace {
+
+CorrespondenceFile parse(const std::string& text) {
+  std::istringstream stream(text);
+  return parseCorrespondences(stream);
+}
+
+TEST(CorrespondenceFile, ParsesAllKindsWithCommentsBlankLinesAndCrlf) {
+  const CorrespondenceFile file = parse(
+      "# header\r\n"
+      "\r\n"
+      "point 1 2 3 4 5 6\r\n"
+      "  line 1 2 3 4 5 6 0 0 1 2.5   # trailing comment\n"
+      "plane 1e-3 -2 3 4 5 6 0 1 0\n");
+  ASSERT_FALSE(file.error_line) << file.error;
+  ASSERT_EQ(file.correspondences.size(), 3u);
+  EXPECT_EQ(file.line_numbers, (std::vector<int>{3, 4, 5}));
+  EXPECT_EQ(file.correspondences[0].type, PrimitiveType::kPoint);
+  EXPECT_EQ(file.correspondences[1].type, PrimitiveType::kLine);
+  EXPECT_EQ(file.correspondences[1].weight, 2.5);
+  EXPECT_EQ(file.correspondences[1].target_direction, Eigen::Vector3d(0, 0, 1));
+  EXPECT_EQ(file.correspondences[2].type, PrimitiveType::kPlane);
+  EXPECT_EQ(file.correspondences[2].source_point.x(), 1e-3);
+  EXPECT_EQ(file.correspondences[2].weight, 1.0);
+}
+
+TEST(CorrespondenceFile, ReportsTheLineOfEachError) {
+  CorrespondenceFile file = parse("point 1 2 3 4 5 6\nsphere 1 2 3\n");
+  EXPECT_EQ(file.error_line, 2);
+  EXPECT_EQ(file.error, "unknown correspondence type 'sphere' (expected point, line or plane)");
+  file = parse("\n\nplane 1 2 3 4 5 6 0 0\n");
+  EXPECT_EQ(file.error_line, 3);
+  EXPECT_EQ(file.error, "'plane' takes 9 numbers and an optional weight, got 8");
+  file = parse("point 1 2 3 4 5 6x\n");
+  EXPECT_EQ(file.error_line, 1);
+  EXPECT_EQ(file.error, "not a number: '6x'");
+  file = readCorrespondenceFile("/nonexistent/file.txt");
+  EXPECT_EQ(file.error_line, 0);
+  EXPECT_EQ(file.error, "cannot open file");
+}
+
+TEST(CorrespondenceFile, WriteThenReadRoundTripsExactly) {
+  std::mt19937_64 rng(31);
+  SyntheticSettings settings;
+  settings.mix = {3, 3, 3};
+  settings.sigma = 0.7;
+  std::vector<Correspondence> written = generateProblem(settings, rng).correspondences;
+  written[4].weight = 0.125;
+  std::stringstream stream;
+  writeCorrespondences(stream, written);
+  const CorrespondenceFile file = parseCorrespondences(stream);
+  ASSERT_FALSE(file.error_line) << file.error;
+  ASSERT_EQ(file.correspondences.size(), written.size());
+  for (std::size_t i = 0; i < written.size(); ++i) {
+    EXPECT_EQ(file.correspondences[i].type, written[i].type);
+    EXPECT_EQ(file.correspondences[i].source_point, written[i].source_point);
+    EXPECT_EQ(file.correspondences[i].target_point, written[i].target_point);
+    if (written[i].type != PrimitiveType::kPoint) {
+      EXPECT_EQ(file.correspondences[i].target_direction, written[i].target_direction);
+    }
+    EXPECT_EQ(file.correspondences[i].weight, written[i].weight);
+  }
+}
+
+}  // namespace
+}  // namespace certreg

@@ -1,0 +1,184 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/LU>
+#include <fstream>
+#include <random>
+
+#include "certreg/correspondence_file.hpp"
+#include "certreg/registration.hpp"
+#include "certreg/so3.hpp"
+#include "certreg/synthetic.hpp"
+#include "oracle.hpp"
+
+namespace certreg {
+namespace {
+
+constexpr double kDegree = M_PI / 180.0;
+
+TEST(Registration, NoiseFreeProblemsReturnTheGeneratingPoseCertified) {
+  std::mt19937_64 rng(11);
+  for (int trial = 0; trial < 60; ++trial) {
+    SyntheticSettings settings;
+    settings.mix = randomMix(7 + trial % 12, rng);
+    const SyntheticProblem problem = generateProblem(settings, rng);
+    const RegistrationResult result = solve(problem.correspondences);
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    ASSERT_EQ(result.status, RegistrationStatus::kCertified) << result.message();
+    EXPECT_LE(geodesicAngle(result.R_target_source, problem.R_target_source), 1e-9);
+    EXPECT_LE((result.t_target_source - problem.t_target_source).norm(), 1e-9);
+  }
+}
+
+TEST(Registration, PoseIsAValidRotationAndTheCostIsRecomputable) {
+  std::mt19937_64 rng(12);
+  SyntheticSettings settings;
+  settings.mix = {2, 2, 4};
+  settings.sigma = 0.3;
+  const SyntheticProblem problem = generateProblem(settings, rng);
+  const RegistrationResult result = solve(problem.correspondences);
+  ASSERT_TRUE(result.certified());
+  EXPECT_NEAR(
+      (result.R_target_source.transpose() * result.R_target_source - Eigen::Matrix3d::Identity())
+          .norm(),
+      0.0, 1e-14);
+  EXPECT_NEAR(result.R_target_source.determinant(), 1.0, 1e-14);
+  const double direct =
+      test::directCost(problem.correspondences, result.R_target_source, result.t_target_source);
+  EXPECT_NEAR(result.cost, direct, 1e-10 * direct);
+  EXPECT_LE(result.lower_bound, result.cost);
+  EXPECT_LE(result.relative_gap, 1e-9);
+  EXPECT_TRUE((result.T_target_source().topLeftCorner<3, 3>() == result.R_target_source));
+}
+
+TEST(Registration, SpaceStationReachesTheReferenceOptimum) {
+  const std::string path = std::string(CERTREG_SHARED_DATA_DIR) + "/space_station.txt";
+  if (!std::ifstream(path)) GTEST_SKIP() << "shared data not found at " << path;
+  const CorrespondenceFile file = readCorrespondenceFile(path);
+  ASSERT_FALSE(file.error_line);
+  ASSERT_EQ(file.correspondences.size(), 49u);
+  Eigen::Matrix3d R_reference;
+  R_reference << -0.99775967, 0.0668582, -0.00237206, -0.06687024, -0.99774695, 0.00542251,
+      -0.00200417, 0.00556898, 0.99998248;
+  const Eigen::Vector3d t_reference(11.53929853, 6.46939587, -0.40700622);
+  for (RelaxationType type : {RelaxationType::kStrengthened, RelaxationType::kOlsson}) {
+    RegistrationSettings settings;
+    settings.relaxation = type;
+    const RegistrationResult result = solve(file.correspondences, settings);
+    ASSERT_EQ(result.status, RegistrationStatus::kCertified) << result.message();
+    EXPECT_NEAR(result.cost, 0.0147391206, 1e-8 * 0.0147391206);
+    EXPECT_LE(geodesicAngle(result.R_target_source, projectToSO3(R_reference)), 1e-6 * kDegree);
+    EXPECT_LE((result.t_target_source - t_reference).norm(), 1e-6);  // notes give 8 digits
+    EXPECT_EQ(result.effective_count, 3 * 10 + 2 * 12 + 27);
+  }
+}
+
+TEST(Registration, NonUnitDirectionsAreNormalised) {
+  std::mt19937_64 rng(13);
+  SyntheticSettings settings;
+  settings.mix = {1, 3, 4};
+  settings.sigma = 0.2;
+  SyntheticProblem problem = generateProblem(settings, rng);
+  const RegistrationResult unit = solve(problem.correspondences);
+  for (Correspondence& c : problem.correspondences) c.target_direction *= 7.5;
+  const RegistrationResult scaled = solve(problem.correspondences);
+  ASSERT_TRUE(unit.certified() && scaled.certified());
+  EXPECT_NEAR(unit.cost, scaled.cost, 1e-10 * unit.cost);
+  EXPECT_LE(geodesicAngle(unit.R_target_source, scaled.R_target_source), 1e-9);
+}
+
+TEST(Registration, InformationMatrixEqualsTheMetricOfAPrimitive) {
+  std::mt19937_64 rng(14);
+  SyntheticSettings settings;
+  settings.mix = {2, 2, 3};
+  settings.sigma = 0.5;
+  const SyntheticProblem problem = generateProblem(settings, rng);
+  std::vector<Correspondence> as_information;
+  for (const Correspondence& c : problem.correspondences) {
+    as_information.push_back(
+        Correspondence::withInformation(c.source_point, c.target_point, metricMatrix(c)));
+  }
+  const RegistrationResult primitive = solve(problem.correspondences);
+  const RegistrationResult information = solve(as_information);
+  ASSERT_TRUE(primitive.certified() && information.certified());
+  EXPECT_NEAR(primitive.cost, information.cost, 1e-9 * primitive.cost);
+  EXPECT_EQ(primitive.effective_count, information.effective_count);
+}
+
+TEST(Registration, CollinearPointsAreDegenerate) {
+  std::vector<Correspondence> correspondences;
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3d p(1.0 * i, 2.0 * i, -1.0 * i);
+    correspondences.push_back(Correspondence::pointToPoint(p, p + Eigen::Vector3d(1, 2, 3)));
+  }
+  const RegistrationResult result = solve(correspondences);
+  EXPECT_EQ(result.status, RegistrationStatus::kDegenerate);
+  EXPECT_EQ(result.message(), "rotation not unique: second eigenvalue of Z is about zero");
+  // The pose returned is still optimal: zero cost.
+  EXPECT_NEAR(test::directCost(correspondences, result.R_target_source, result.t_target_source),
+              0.0, 1e-12);
+}
+
+TEST(Registration, ParallelPlanesAreDegenerate) {
+  std::mt19937_64 rng(15);
+  std::vector<Correspondence> correspondences;
+  for (int i = 0; i < 12; ++i) {
+    correspondences.push_back(Correspondence::pointToPlane(
+        Eigen::Vector3d::Random(), Eigen::Vector3d::Random(), Eigen::Vector3d(0, 0, 2)));
+  }
+  const RegistrationResult result = solve(correspondences);
+  EXPECT_EQ(result.status, RegistrationStatus::kDegenerate);
+  EXPECT_EQ(result.message(), "translation not observable");
+}
+
+TEST(Registration, OlssonCertifiesClearlyFewerAtMinimalMhat) {
+  std::mt19937_64 rng(16);
+  RegistrationSettings olsson_settings;
+  olsson_settings.relaxation = RelaxationType::kOlsson;
+  Registration strengthened;
+  Registration olsson(olsson_settings);
+  // Degenerate draws (for example two points and a plane: two poses fit equally well) are
+  // set aside, as the paper does; RandomProblems checks that verdict against the oracle.
+  int problems = 0;
+  int strengthened_certified = 0;
+  int olsson_certified = 0;
+  while (problems < 100) {
+    SyntheticSettings settings;
+    settings.mix = randomMix(7, rng);
+    settings.sigma = 1.0;
+    const SyntheticProblem problem = generateProblem(settings, rng);
+    const RegistrationResult result = strengthened.solve(problem.correspondences);
+    if (result.status == RegistrationStatus::kDegenerate) continue;
+    ++problems;
+    strengthened_certified += result.certified() ? 1 : 0;
+    olsson_certified += olsson.solve(problem.correspondences).certified() ? 1 : 0;
+  }
+  EXPECT_EQ(strengthened_certified, problems);
+  EXPECT_LE(olsson_certified, 3 * problems / 4);
+  std::cout << "m_hat 7, sigma 1: strengthened certified " << strengthened_certified << "/"
+            << problems << ", olsson " << olsson_certified << "/" << problems << "\n";
+}
+
+TEST(Registration, NotCertifiedResultsCarryAValidBound) {
+  // Olsson on hard problems: whatever it reports, the bound stays below the true optimum.
+  std::mt19937_64 rng(17);
+  RegistrationSettings settings;
+  settings.relaxation = RelaxationType::kOlsson;
+  for (int trial = 0; trial < 30; ++trial) {
+    SyntheticSettings synthetic;
+    synthetic.mix = randomMix(7, rng);
+    synthetic.sigma = 2.0;
+    const SyntheticProblem problem = generateProblem(synthetic, rng);
+    const RegistrationResult exact = solve(problem.correspondences);
+    if (exact.status == RegistrationStatus::kDegenerate) continue;
+    const RegistrationResult relaxed = solve(problem.correspondences, settings);
+    ASSERT_TRUE(exact.certified()) << exact.message();
+    EXPECT_LE(relaxed.lower_bound, exact.cost * (1.0 + 1e-9));
+    EXPECT_GE(relaxed.cost, exact.cost * (1.0 - 1e-9));
+    if (relaxed.status == RegistrationStatus::kNotCertified) {
+      EXPECT_GT(relaxed.relative_gap, 1e-9);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace certreg

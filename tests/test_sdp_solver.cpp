@@ -1,0 +1,186 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "certreg/sdp_solver.hpp"
+
+namespace certreg {
+namespace {
+
+SparseSymmetricMatrix single(int row, int col, double value) {
+  SparseSymmetricMatrix A;
+  A.entries.push_back({std::min(row, col), std::max(row, col), value});
+  return A;
+}
+
+// Lovasz theta: max <J, X> s.t. trace X = 1, X_ij = 0 on the edges; as min <-J, X>.
+SdpProblem lovaszTheta(int n, const std::vector<std::pair<int, int>>& edges) {
+  SdpProblem problem;
+  problem.C = -Eigen::MatrixXd::Ones(n, n);
+  SparseSymmetricMatrix trace;
+  for (int i = 0; i < n; ++i) trace.entries.push_back({i, i, 1.0});
+  problem.A.push_back(trace);
+  for (const auto& [i, j] : edges) problem.A.push_back(single(i, j, 1.0));
+  problem.b = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(problem.A.size()));
+  problem.b(0) = 1.0;
+  return problem;
+}
+
+// Max-cut relaxation: max <L / 4, X> s.t. diag X = 1; as min <-L / 4, X>.
+SdpProblem maxCut(int n, const std::vector<std::pair<int, int>>& edges) {
+  SdpProblem problem;
+  Eigen::MatrixXd L = Eigen::MatrixXd::Zero(n, n);
+  for (const auto& [i, j] : edges) {
+    L(i, i) += 1.0;
+    L(j, j) += 1.0;
+    L(i, j) -= 1.0;
+    L(j, i) -= 1.0;
+  }
+  problem.C = -L / 4.0;
+  for (int i = 0; i < n; ++i) problem.A.push_back(single(i, i, 1.0));
+  problem.b = Eigen::VectorXd::Ones(n);
+  return problem;
+}
+
+std::vector<std::pair<int, int>> cycle(int n) {
+  std::vector<std::pair<int, int>> edges;
+  for (int i = 0; i < n; ++i) edges.emplace_back(i, (i + 1) % n);
+  return edges;
+}
+
+std::vector<std::pair<int, int>> complete(int n) {
+  std::vector<std::pair<int, int>> edges;
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) edges.emplace_back(i, j);
+  }
+  return edges;
+}
+
+void expectOptimal(const SdpProblem& problem, double optimum) {
+  SdpSolver solver;
+  const SdpSolution solution = solver.solve(problem);
+  ASSERT_EQ(solution.status, SdpStatus::kOptimal) << toString(solution.status);
+  EXPECT_NEAR(solution.primal_objective, optimum, 1e-8 * (1.0 + std::abs(optimum)));
+  EXPECT_NEAR(solution.dual_objective, optimum, 1e-8 * (1.0 + std::abs(optimum)));
+  EXPECT_LE(solution.primal_infeasibility, 1e-9);
+  EXPECT_LE(solution.dual_infeasibility, 1e-9);
+}
+
+TEST(SdpSolver, LovaszThetaOfTheFiveCycleIsSqrtFive) {
+  expectOptimal(lovaszTheta(5, cycle(5)), -std::sqrt(5.0));
+}
+
+TEST(SdpSolver, LovaszThetaOfTheCompleteGraphIsOne) {
+  expectOptimal(lovaszTheta(6, complete(6)), -1.0);
+}
+
+TEST(SdpSolver, MaxCutOfTheFiveCycle) {
+  // Goemans-Williamson bound of C5: (25 + 5 sqrt 5) / 8.
+  expectOptimal(maxCut(5, cycle(5)), -(25.0 + 5.0 * std::sqrt(5.0)) / 8.0);
+}
+
+TEST(SdpSolver, MaxCutOfCompleteGraphs) {
+  for (int n : {3, 4, 7}) expectOptimal(maxCut(n, complete(n)), -n * n / 4.0);  // n^2 / 4
+}
+
+// Reads one SDPA sparse file with a single block: C stored as minus our C (CSDP maximises).
+SdpProblem readSdpa(const std::string& path) {
+  std::ifstream file(path);
+  int m = 0;
+  int blocks = 0;
+  int n = 0;
+  file >> m >> blocks >> n;
+  SdpProblem problem;
+  problem.b.resize(m);
+  for (int k = 0; k < m; ++k) file >> problem.b(k);
+  problem.C = Eigen::MatrixXd::Zero(n, n);
+  problem.A.resize(static_cast<std::size_t>(m));
+  int k = 0;
+  int block = 0;
+  int i = 0;
+  int j = 0;
+  double value = 0.0;
+  while (file >> k >> block >> i >> j >> value) {
+    if (k == 0) {
+      problem.C(i - 1, j - 1) = -value;
+      problem.C(j - 1, i - 1) = -value;
+    } else {
+      problem.A[static_cast<std::size_t>(k - 1)].entries.push_back({i - 1, j - 1, value});
+    }
+  }
+  return problem;
+}
+
+TEST(SdpSolver, RandomSdpsMatchGoldenValuesFromCsdp) {
+  std::ifstream index(std::string(CERTREG_TEST_DATA_DIR) + "/random_sdps.txt");
+  ASSERT_TRUE(index) << "missing tests/data/random_sdps.txt";
+  int checked = 0;
+  for (std::string line; std::getline(index, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    std::string file;
+    int n = 0;
+    int m = 0;
+    double primal = 0.0;
+    double dual = 0.0;
+    fields >> file >> n >> m >> primal >> dual;
+    SCOPED_TRACE(file);
+    const SdpProblem problem = readSdpa(std::string(CERTREG_TEST_DATA_DIR) + "/" + file);
+    ASSERT_EQ(problem.C.rows(), n);
+    ASSERT_EQ(static_cast<int>(problem.A.size()), m);
+    expectOptimal(problem, 0.5 * (primal + dual));
+    ++checked;
+  }
+  EXPECT_EQ(checked, 5);
+}
+
+TEST(SdpSolver, DetectsPrimalInfeasibility) {
+  // X PSD with X_00 = -1.
+  SdpProblem problem;
+  problem.C = Eigen::MatrixXd::Identity(3, 3);
+  problem.A.push_back(single(0, 0, 1.0));
+  problem.b = Eigen::VectorXd::Constant(1, -1.0);
+  EXPECT_EQ(SdpSolver().solve(problem).status, SdpStatus::kPrimalInfeasible);
+}
+
+TEST(SdpSolver, DetectsDualInfeasibility) {
+  // min -X_00 s.t. X_11 = 1: unbounded below.
+  SdpProblem problem;
+  problem.C = Eigen::MatrixXd::Zero(2, 2);
+  problem.C(0, 0) = -1.0;
+  problem.A.push_back(single(1, 1, 1.0));
+  problem.b = Eigen::VectorXd::Ones(1);
+  EXPECT_EQ(SdpSolver().solve(problem).status, SdpStatus::kDualInfeasible);
+}
+
+TEST(SdpSolver, ReportsTheIterationLimit) {
+  SdpSettings settings;
+  settings.max_iterations = 2;
+  const SdpSolution solution = SdpSolver(settings).solve(lovaszTheta(5, cycle(5)));
+  EXPECT_EQ(solution.status, SdpStatus::kIterationLimit);
+  EXPECT_EQ(solution.iterations, 2);
+}
+
+TEST(SdpSolver, ReportsAStallWhenTheToleranceIsUnreachable) {
+  SdpSettings settings;
+  settings.gap_tolerance = 1e-30;
+  settings.feasibility_tolerance = 1e-30;
+  const SdpSolution solution = SdpSolver(settings).solve(lovaszTheta(5, cycle(5)));
+  EXPECT_EQ(solution.status, SdpStatus::kStalled);
+  EXPECT_NEAR(solution.primal_objective, -std::sqrt(5.0), 1e-8);  // the best iterate is kept
+}
+
+TEST(SdpSolver, ReusedSolverGivesIdenticalAnswers) {
+  SdpSolver solver;
+  const SdpSolution first = solver.solve(maxCut(5, cycle(5)));
+  solver.solve(lovaszTheta(6, complete(6)));
+  const SdpSolution again = solver.solve(maxCut(5, cycle(5)));
+  EXPECT_EQ(first.primal_objective, again.primal_objective);
+  EXPECT_EQ(first.iterations, again.iterations);
+}
+
+}  // namespace
+}  // namespace certreg
