@@ -1,0 +1,24 @@
+find_package(benchmark REQUIRED)
+
+add_executable(certreg_bench certreg_bench.cpp)
+target_link_libraries(certreg_bench PRIVATE certreg::certreg benchmark::benchmark certreg_warnings)
+target_compile_definitions(certreg_bench PRIVATE
+  CERTREG_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+
+# SDPA (Debian's libsdpa-dev), the peer of the SDP benchmark: used here only, skipped when absent.
+find_path(SDPA_INCLUDE_DIR sdpa_call.h)
+find_library(SDPA_LIBRARY sdpa)
+find_library(SDPA_MUMPS_LIBRARY dmumps_seq)
+find_library(SDPA_MUMPS_COMMON_LIBRARY mumps_common_seq)
+find_library(SDPA_LAPACK_LIBRARY lapack)
+find_library(SDPA_BLAS_LIBRARY blas)
+if(SDPA_INCLUDE_DIR AND SDPA_LIBRARY AND SDPA_MUMPS_LIBRARY AND SDPA_MUMPS_COMMON_LIBRARY
+   AND SDPA_LAPACK_LIBRARY AND SDPA_BLAS_LIBRARY)
+  message(STATUS "certreg_bench: SDPA found, comparing against it")
+  target_include_directories(certreg_bench SYSTEM PRIVATE ${SDPA_INCLUDE_DIR})
+  target_link_libraries(certreg_bench PRIVATE ${SDPA_LIBRARY} ${SDPA_MUMPS_LIBRARY}
+    ${SDPA_MUMPS_COMMON_LIBRARY} ${SDPA_LAPACK_LIBRARY} ${SDPA_BLAS_LIBRARY} gfortran pthread)
+  target_compile_definitions(certreg_bench PRIVATE CERTREG_HAVE_SDPA)
+else()
+  message(STATUS "certreg_bench: SDPA not found, its benchmark is skipped")
+endif()

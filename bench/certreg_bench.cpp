@@ -1,0 +1,132 @@
+// certreg_bench: the SDP solve beside SDPA on the same SDPs at the same accuracy, the whole
+// solve for m = 10 to 10^6 correspondences, and point-to-plane accumulation throughput.
+#include <benchmark/benchmark.h>
+
+#include <random>
+#include <vector>
+
+#include "certreg/certreg.hpp"
+
+#ifdef CERTREG_HAVE_SDPA
+#include <sdpa_call.h>
+#endif
+
+namespace {
+
+using namespace certreg;
+
+// The normalised relaxation SDPs of random problems (m_hat 7 to 15, sigma 0.1 to 1).
+std::vector<SdpProblem> registrationSdps() {
+  std::mt19937_64 rng(2017);
+  std::vector<SdpProblem> problems;
+  for (int i = 0; i < 32; ++i) {
+    SyntheticSettings settings;
+    settings.mix = randomMix(7 + i % 9, rng);
+    settings.sigma = 0.1 + 0.9 * (i % 4) / 3.0;
+    const QuadraticForm form = buildQuadraticForm(generateProblem(settings, rng).correspondences);
+    const MarginalForm marginal = marginalizeTranslation(form, 1e-10);
+    problems.push_back(buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened));
+  }
+  return problems;
+}
+
+constexpr double kAccuracy = 1e-9;
+
+void BM_SdpSolve_certreg(benchmark::State& state) {
+  const std::vector<SdpProblem> problems = registrationSdps();
+  SdpSolver solver(SdpSettings{kAccuracy, kAccuracy});
+  std::size_t i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(solver.solve(problems[i++ % problems.size()]));
+  }
+}
+BENCHMARK(BM_SdpSolve_certreg)->Unit(benchmark::kMicrosecond);
+
+#ifdef CERTREG_HAVE_SDPA
+// The same SDP through SDPA: its dual form is our primal (F0 = -C, F_k = A_k, c = b).
+double solveWithSdpa(const SdpProblem& problem) {
+  SDPA sdpa;
+  sdpa.setParameterType(SDPA::PARAMETER_DEFAULT);
+  sdpa.setParameterEpsilonStar(kAccuracy);
+  sdpa.setParameterEpsilonDash(kAccuracy);
+  sdpa.setDisplay(nullptr);
+  const int m = static_cast<int>(problem.A.size());
+  const int n = static_cast<int>(problem.C.rows());
+  sdpa.inputConstraintNumber(m);
+  sdpa.inputBlockNumber(1);
+  sdpa.inputBlockSize(1, n);
+  sdpa.inputBlockType(1, SDPA::SDP);
+  sdpa.initializeUpperTriangleSpace();
+  for (int k = 0; k < m; ++k) sdpa.inputCVec(k + 1, problem.b(k));
+  for (int i = 0; i < n; ++i) {
+    for (int j = i; j < n; ++j) {
+      if (problem.C(i, j) != 0.0) sdpa.inputElement(0, 1, i + 1, j + 1, -problem.C(i, j));
+    }
+  }
+  for (int k = 0; k < m; ++k) {
+    for (const auto& e : problem.A[static_cast<std::size_t>(k)].entries) {
+      sdpa.inputElement(k + 1, 1, e.row + 1, e.col + 1, e.value);
+    }
+  }
+  sdpa.initializeUpperTriangle();
+  sdpa.initializeSolve();
+  sdpa.solve();
+  const double objective = -sdpa.getDualObj();
+  sdpa.terminate();
+  return objective;
+}
+
+void BM_SdpSolve_SDPA(benchmark::State& state) {
+  const std::vector<SdpProblem> problems = registrationSdps();
+  std::size_t i = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(solveWithSdpa(problems[i++ % problems.size()]));
+  // Both solvers reach the same optimum: report the largest disagreement.
+  SdpSolver solver(SdpSettings{kAccuracy, kAccuracy});
+  double worst = 0.0;
+  for (const SdpProblem& problem : problems) {
+    worst = std::max(worst, std::abs(solver.solve(problem).primal_objective - solveWithSdpa(problem)));
+  }
+  state.counters["max_objective_difference"] = worst;
+}
+BENCHMARK(BM_SdpSolve_SDPA)->Unit(benchmark::kMicrosecond);
+#endif
+
+std::vector<Correspondence> mixedCorrespondences(std::int64_t count) {
+  std::mt19937_64 rng(7);
+  SyntheticSettings settings;
+  const int each = static_cast<int>(std::max<std::int64_t>(count / 3, 3));
+  settings.mix = {each, each, each};
+  settings.sigma = 0.05;
+  return generateProblem(settings, rng).correspondences;
+}
+
+void BM_Solve(benchmark::State& state) {
+  const std::vector<Correspondence> correspondences = mixedCorrespondences(state.range(0));
+  Registration registration;
+  for (auto _ : state) benchmark::DoNotOptimize(registration.solve(correspondences));
+  state.counters["correspondences"] = static_cast<double>(correspondences.size());
+}
+BENCHMARK(BM_Solve)->RangeMultiplier(10)->Range(10, 1000000)->Unit(benchmark::kMicrosecond);
+
+void BM_AccumulatePointToPlane(benchmark::State& state) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> normal;
+  const std::size_t count = static_cast<std::size_t>(state.range(0));
+  std::vector<Eigen::Vector3d> x(count), y(count), n(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    x[i] = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    y[i] = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    n[i] = Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+  }
+  for (auto _ : state) {
+    QuadraticFormAccumulator accumulator(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+    for (std::size_t i = 0; i < count; ++i) accumulator.addPointToPlane(x[i], y[i], n[i]);
+    benchmark::DoNotOptimize(accumulator.form());
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * state.range(0));
+}
+BENCHMARK(BM_AccumulatePointToPlane)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
