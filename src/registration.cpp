@@ -231,18 +231,12 @@ RegistrationResult Registration::solve(const std::vector<Correspondence>& corres
                     std::to_string(effective_count) + ", at least 7 needed";
     return result;
   }
-  const QuadraticForm form = buildQuadraticForm(correspondences);
-  if (!form.M.allFinite() || !form.source_centroid.allFinite() ||
-      !form.target_centroid.allFinite()) {
-    result.effective_count = effective_count;
-    result.reason = "values too large: squared distances overflow double precision";
-    return result;
-  }
-  return solveForm(form);
+  return solve(buildQuadraticForm(correspondences));
 }
 
 RegistrationResult Registration::solve(const QuadraticForm& form) {
-  if (!form.M.allFinite()) {
+  if (!form.M.allFinite() || !form.source_centroid.allFinite() ||
+      !form.target_centroid.allFinite()) {
     RegistrationResult result;
     result.relaxation = settings_.relaxation;
     result.effective_count = form.effective_count;
