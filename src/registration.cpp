@@ -127,10 +127,13 @@ Eigen::VectorXd polishMultipliers(const Matrix10d& Q, const SdpProblem& problem,
   return y + B.completeOrthogonalDecomposition().solve(residual);
 }
 
-// Whether a local search from the 24 rotations of the cube's symmetry group reaches, at least
-// a milliradian away from R_optimal, a rotation of cost at most `cost_limit`.
-bool hasDistinctOptimum(const Matrix10d& Q, const Eigen::Matrix3d& R_optimal, double cost_limit,
-                        int refinement_iterations) {
+// The cheapest rotation at least a milliradian away from R_optimal that a local search from the
+// 24 rotations of the cube's symmetry group reaches; empty when every start returns to it.
+std::optional<Eigen::Matrix3d> cheapestDistinctRotation(const Matrix10d& Q,
+                                                        const Eigen::Matrix3d& R_optimal,
+                                                        int refinement_iterations) {
+  std::optional<Eigen::Matrix3d> cheapest;
+  double cheapest_cost = std::numeric_limits<double>::infinity();
   for (int permutation = 0; permutation < 6; ++permutation) {
     static constexpr int kAxes[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2},
                                         {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
@@ -139,10 +142,14 @@ bool hasDistinctOptimum(const Matrix10d& Q, const Eigen::Matrix3d& R_optimal, do
       for (int i = 0; i < 3; ++i) start(i, kAxes[permutation][i]) = (signs >> i) & 1 ? -1.0 : 1.0;
       if (start.determinant() < 0.0) continue;
       const Eigen::Matrix3d R = refineRotation(Q, start, refinement_iterations);
-      if (evaluate(Q, R) <= cost_limit && geodesicAngle(R, R_optimal) > 1e-3) return true;
+      const double cost = evaluate(Q, R);
+      if (geodesicAngle(R, R_optimal) > 1e-3 && cost < cheapest_cost) {
+        cheapest = R;
+        cheapest_cost = cost;
+      }
     }
   }
-  return false;
+  return cheapest;
 }
 
 }  // namespace
@@ -294,10 +301,7 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
     }
   }
   if (candidates.empty()) {
-    // The unconstrained minimiser of r~^T Q r~ projected onto SO(3), and the identity.
-    const Eigen::Matrix<double, 9, 1> r_free =
-        -Q.topLeftCorner<9, 9>().completeOrthogonalDecomposition().solve(Q.topRightCorner<9, 1>());
-    if (r_free.allFinite()) candidates.push_back(projectToSO3(unvec(r_free)));
+    if (const auto R = linearRotation(Q)) candidates.push_back(*R);
     candidates.push_back(Eigen::Matrix3d::Identity());
   }
   double best_cost = std::numeric_limits<double>::infinity();
@@ -313,7 +317,7 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
 
   // Certificate: the best rigorous bound over the solver's and the polished multipliers.
   const Vector10d r = homogeneousRotation(result.R_target_source);
-  const long double cost = r.cast<long double>().dot(Q.cast<long double>() * r.cast<long double>());
+  long double cost = r.cast<long double>().dot(Q.cast<long double>() * r.cast<long double>());
   Bound bound;
   if (have_solution && solution.y.allFinite() &&
       solution.y.size() == static_cast<Eigen::Index>(problem.A.size())) {
@@ -331,6 +335,29 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
       if (polished_bound.value > bound.value) bound = polished_bound;
     }
   }
+  // Not unique: Z has a second null direction and another rotation reaches the optimal cost
+  // within the certificate's tolerance. A second null direction alone is not enough: strict
+  // complementarity may fail at a unique optimum, and noise-free problems have many. When the
+  // search finds a cheaper rotation instead (a loose relaxation), that one is the pose.
+  const double cost_tolerance = std::max(settings_.certify_relative_gap * static_cast<double>(cost),
+                                         settings_.certify_absolute_gap);
+  bool rotation_unique = true;
+  if (settings_.check_uniqueness && std::isfinite(static_cast<double>(bound.value)) &&
+      bound.second_eigenvalue <= settings_.degeneracy_tolerance) {
+    if (const auto other =
+            cheapestDistinctRotation(Q, result.R_target_source, settings_.refinement_iterations)) {
+      const Vector10d r_other = homogeneousRotation(*other);
+      const long double other_cost =
+          r_other.cast<long double>().dot(Q.cast<long double>() * r_other.cast<long double>());
+      if (other_cost < cost - cost_tolerance) {
+        result.R_target_source = *other;
+        result.t_target_source = optimalTranslation(form, marginal, *other);
+        cost = other_cost;
+      } else if (other_cost <= cost + cost_tolerance) {
+        rotation_unique = false;
+      }
+    }
+  }
   result.cost = static_cast<double>(cost) * scale;
   // f* <= cost always, so clamping a bound that rounding lifted above the cost keeps it valid.
   result.lower_bound = static_cast<double>(std::min(bound.value, cost)) * scale;
@@ -339,16 +366,7 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   const long double gap = cost - bound.value;
   result.relative_gap = cost > 0.0L ? static_cast<double>(std::max(gap, 0.0L) / cost)
                                     : (gap > 0.0L ? std::numeric_limits<double>::infinity() : 0.0);
-
-  // Not unique: Z has a second null direction and another rotation reaches the optimal cost
-  // within the certificate's tolerance. A second null direction alone is not enough: strict
-  // complementarity may fail at a unique optimum, and noise-free problems have many.
-  const double cost_tolerance = std::max(settings_.certify_relative_gap * static_cast<double>(cost),
-                                         settings_.certify_absolute_gap);
-  if (std::isfinite(static_cast<double>(bound.value)) &&
-      bound.second_eigenvalue <= settings_.degeneracy_tolerance &&
-      hasDistinctOptimum(Q, result.R_target_source, static_cast<double>(cost) + cost_tolerance,
-                         settings_.refinement_iterations)) {
+  if (!rotation_unique) {
     return finish(RegistrationStatus::kDegenerate,
                   "rotation not unique: second eigenvalue of Z is about zero");
   }
@@ -365,6 +383,13 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   return finish(RegistrationStatus::kNotCertified,
                 "relaxation not tight: the lower bound leaves a relative gap of " +
                     std::to_string(result.relative_gap));
+}
+
+std::optional<Eigen::Matrix3d> linearRotation(const Matrix10d& Q) {
+  const Eigen::Matrix<double, 9, 1> r_free =
+      -Q.topLeftCorner<9, 9>().completeOrthogonalDecomposition().solve(Q.topRightCorner<9, 1>());
+  if (!r_free.allFinite()) return std::nullopt;
+  return projectToSO3(unvec(r_free));
 }
 
 }  // namespace certreg

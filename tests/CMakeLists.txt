@@ -26,4 +26,9 @@ if(CERTREG_BUILD_APPS)
     CERTREG_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
   add_dependencies(certreg_cli_tests certreg_app)
   gtest_discover_tests(certreg_cli_tests DISCOVERY_TIMEOUT 60)
+
+  add_executable(certreg_eval_tests test_evaluation.cpp)
+  target_link_libraries(certreg_eval_tests PRIVATE certreg_evaluation GTest::gtest_main
+    certreg_warnings)
+  gtest_discover_tests(certreg_eval_tests DISCOVERY_TIMEOUT 60)
 endif()

@@ -4,9 +4,12 @@
 #include <array>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "certreg/so3.hpp"
 
@@ -124,6 +127,115 @@ TEST(Cli, UnreadableFileAndBadOptions) {
   EXPECT_EQ(run.exit_code, 2);
   run = runCli("");
   EXPECT_EQ(run.exit_code, 2);
+}
+
+// Splits one CSV line (no quoting in certreg's CSV).
+std::vector<std::string> csvFields(const std::string& line) {
+  std::vector<std::string> fields;
+  std::stringstream stream(line);
+  for (std::string field; std::getline(stream, field, ',');) fields.push_back(field);
+  return fields;
+}
+
+TEST(Cli, EvalSyntheticWritesTheCsvContractAndStrengthenedIsAlwaysOptimal) {
+  const std::string csv = testing::TempDir() + "eval.csv";
+  const CliRun run =
+      runCli("eval synthetic --mhat 7 --sigma 1.0 --trials 30 --threads 2 --csv " + csv);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  std::ifstream file(csv);
+  std::string line;
+  std::getline(file, line);
+  EXPECT_EQ(line, "experiment,mhat,sigma,trial,method,cost,optimal,certified,gap,time_us,status");
+  std::map<std::string, int> rows, optimal, certified;
+  std::set<std::string> trials;
+  while (std::getline(file, line)) {
+    const std::vector<std::string> fields = csvFields(line);
+    ASSERT_EQ(fields.size(), 11u) << line;
+    EXPECT_EQ(fields[0], "synthetic");
+    EXPECT_EQ(fields[1], "7");
+    EXPECT_EQ(std::stod(fields[2]), 1.0);
+    trials.insert(fields[3]);
+    ASSERT_TRUE(fields[6] == "0" || fields[6] == "1") << line;
+    ASSERT_TRUE(fields[7] == "0" || fields[7] == "1") << line;
+    EXPECT_GE(std::stod(fields[8]), -1e-9 * std::stod(fields[5])) << line;
+    ++rows[fields[4]];
+    optimal[fields[4]] += fields[6] == "1";
+    certified[fields[4]] += fields[7] == "1";
+  }
+  EXPECT_EQ(trials.size(), 30u);
+  EXPECT_EQ(rows,
+            (std::map<std::string, int>{{"local", 30}, {"olsson", 30}, {"strengthened", 30}}));
+  EXPECT_EQ(optimal["strengthened"], 30);
+  EXPECT_EQ(certified["strengthened"], 30);
+  EXPECT_LT(certified["olsson"], 15);  // about 5% at m_hat 7, sigma 1
+  EXPECT_EQ(certified["local"], 0);
+  EXPECT_NE(run.out.find("strengthened"), std::string::npos);
+  EXPECT_NE(run.out.find("median_us"), std::string::npos);
+}
+
+TEST(Cli, EvalRangesMakeOneCellPerValue) {
+  const std::string csv = testing::TempDir() + "eval_ranges.csv";
+  const CliRun run = runCli(
+      "eval synthetic --mhat 7:9 --sigma 0:0.2:0.1 --trials 2 --methods local --label sweep "
+      "--csv " +
+      csv);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  std::ifstream file(csv);
+  std::string line;
+  std::getline(file, line);
+  std::set<std::pair<std::string, double>> cells;
+  int count = 0;
+  while (std::getline(file, line)) {
+    const std::vector<std::string> fields = csvFields(line);
+    EXPECT_EQ(fields[0], "sweep");
+    cells.insert({fields[1], std::stod(fields[2])});
+    ++count;
+  }
+  EXPECT_EQ(count, 3 * 3 * 2);
+  EXPECT_EQ(cells.size(), 9u);
+}
+
+TEST(Cli, EvalSubsetsDrawFromTheFile) {
+  const std::string path = std::string(CERTREG_SHARED_DATA_DIR) + "/space_station.txt";
+  if (!std::ifstream(path)) GTEST_SKIP() << "shared data not found at " << path;
+  const std::string csv = testing::TempDir() + "eval_subsets.csv";
+  const CliRun run = runCli("eval subsets " + path + " --mhat 7,12 --trials 10 --csv " + csv);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  std::ifstream file(csv);
+  std::string line;
+  std::getline(file, line);
+  int strengthened_certified = 0;
+  int rows = 0;
+  while (std::getline(file, line)) {
+    const std::vector<std::string> fields = csvFields(line);
+    EXPECT_EQ(fields[0], "subsets");
+    EXPECT_TRUE(fields[1] == "7" || fields[1] == "12") << line;
+    ++rows;
+    if (fields[4] != "strengthened") continue;
+    if (fields[7] == "1") {
+      ++strengthened_certified;
+    } else {
+      // Reported, not hidden: without a certificate there is no f*, so no gap.
+      EXPECT_EQ(fields[8], "nan") << line;
+    }
+  }
+  EXPECT_EQ(rows, 2 * 10 * 3);
+  // One m_hat = 7 subset of the Space Station (trial 8 of seed 1, two parallel planes) has a
+  // dual without strict complementarity, which leaves a relative gap of 2e-6.
+  EXPECT_GE(strengthened_certified, 19);
+}
+
+TEST(Cli, EvalRejectsBadOptionsWithExitCode2) {
+  for (const std::string arguments :
+       {"eval synthetic --mhat 6", "eval synthetic --mhat 7:x", "eval synthetic --sigma -1",
+        "eval synthetic --methods strengthened,bnb", "eval subsets /nonexistent/file.txt",
+        "eval synthetic --trials 0", "eval"}) {
+    const CliRun run = runCli(arguments);
+    EXPECT_EQ(run.exit_code, 2) << arguments;
+    EXPECT_FALSE(run.err.empty()) << arguments;
+  }
+  const CliRun run = runCli("eval subsets /nonexistent/file.txt");
+  EXPECT_NE(run.err.find("/nonexistent/file.txt:0: cannot open file"), std::string::npos);
 }
 
 }  // namespace

@@ -180,5 +180,35 @@ TEST(Registration, NotCertifiedResultsCarryAValidBound) {
   }
 }
 
+TEST(Registration, LooseRelaxationTakesACheaperDistinctRotationInsteadOfCallingItDegenerate) {
+  // Olsson's dual at a loose optimum has several null directions; the uniqueness search then
+  // finds rotations cheaper than the rounded one. Those improve the pose (the certified optimum
+  // of the strengthened relaxation is reached more often) and never make it `degenerate`.
+  std::mt19937_64 rng(23);
+  RegistrationSettings with_search;
+  with_search.relaxation = RelaxationType::kOlsson;
+  RegistrationSettings without_search = with_search;
+  without_search.check_uniqueness = false;
+  int problems = 0;
+  int improved = 0;
+  while (problems < 60) {
+    SyntheticSettings synthetic;
+    synthetic.mix = randomMix(7, rng);
+    synthetic.sigma = 1.0;
+    const SyntheticProblem problem = generateProblem(synthetic, rng);
+    const RegistrationResult exact = solve(problem.correspondences);
+    if (!exact.certified()) continue;
+    ++problems;
+    const RegistrationResult searched = solve(problem.correspondences, with_search);
+    const RegistrationResult rounded = solve(problem.correspondences, without_search);
+    EXPECT_NE(searched.status, RegistrationStatus::kDegenerate) << searched.message();
+    EXPECT_LE(searched.cost, rounded.cost * (1.0 + 1e-12));
+    EXPECT_GE(searched.cost, exact.cost * (1.0 - 1e-9));
+    EXPECT_LE(searched.lower_bound, exact.cost * (1.0 + 1e-9));
+    if (searched.cost < rounded.cost * (1.0 - 1e-6)) ++improved;
+  }
+  EXPECT_GT(improved, 0);
+}
+
 }  // namespace
 }  // namespace certreg

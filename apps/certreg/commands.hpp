@@ -13,5 +13,6 @@ struct Command {
 
 Command addSolveCommand(CLI::App& app);
 Command addGenerateCommand(CLI::App& app);
+Command addEvalCommand(CLI::App& app);
 
 }  // namespace certreg::app

@@ -7,7 +7,8 @@ int main(int argc, char** argv) {
   CLI::App app{"certreg: certified globally optimal 3D registration"};
   app.require_subcommand(1);
   const std::vector<certreg::app::Command> commands = {certreg::app::addSolveCommand(app),
-                                                       certreg::app::addGenerateCommand(app)};
+                                                       certreg::app::addGenerateCommand(app),
+                                                       certreg::app::addEvalCommand(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

@@ -34,6 +34,10 @@ struct RegistrationSettings {
   /// The translation is not observable when lambda_min(M_tt) <= this * lambda_max(M_tt).
   double translation_tolerance = 1e-10;
   int refinement_iterations = 30;  // Newton steps on SO(3)
+  /// When lambda_2(Z) is about zero, search 24 local minima for a distinct rotation: one of equal
+  /// cost makes the result `degenerate`, a cheaper one (loose relaxation) becomes the pose. Off,
+  /// the pose is the relaxation's own, refined locally (the paper's baseline behaviour).
+  bool check_uniqueness = true;
 };
 
 /// Outcome of one registration. Costs, bounds and eigenvalues are in the caller's units.
@@ -90,5 +94,9 @@ RegistrationResult solve(const std::vector<Correspondence>& correspondences,
 /// Newton's method on SO(3) for f(R) = r~^T Q r~ from R_initial: a local minimiser.
 Eigen::Matrix3d refineRotation(const Matrix10d& Q, const Eigen::Matrix3d& R_initial,
                                int max_iterations);
+
+/// The linear solution a practitioner starts from: the unconstrained minimiser of r~^T Q r~ over
+/// r in R^9, projected onto SO(3). Empty when it is not finite.
+std::optional<Eigen::Matrix3d> linearRotation(const Matrix10d& Q);
 
 }  // namespace certreg
