@@ -4,6 +4,7 @@ project(certreg VERSION 0.1.0 LANGUAGES C CXX)
 
 option(CERTREG_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CERTREG_BUILD_APPS "Build the certreg command line tool" ON)
+option(CERTREG_BUILD_PCL "Build certreg::pcl, the PCL adapter, and certreg icp (needs PCL)" ON)
 option(CERTREG_BUILD_BENCHMARKS "Build certreg_bench (Google Benchmark; SDPA peer when found)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -26,7 +27,8 @@ add_library(certreg
   src/so3.cpp
   src/registration.cpp
   src/correspondence_file.cpp
-  src/synthetic.cpp)
+  src/synthetic.cpp
+  src/scene.cpp)
 add_library(certreg::certreg ALIAS certreg)
 target_compile_features(certreg PUBLIC cxx_std_17)
 target_include_directories(certreg PUBLIC
@@ -34,6 +36,20 @@ target_include_directories(certreg PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(certreg PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
 set_target_properties(certreg PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME certreg)
+
+# The PCL adapter: a TransformationEstimation and primitive classification, instantiated here
+# for the common point types.
+if(CERTREG_BUILD_PCL)
+  set(CERTREG_PCL_COMPONENTS common kdtree search registration)
+  find_package(PCL 1.10 REQUIRED COMPONENTS ${CERTREG_PCL_COMPONENTS})
+  add_library(certreg_pcl
+    src/pcl/transformation_estimation_certified.cpp
+    src/pcl/primitives.cpp)
+  add_library(certreg::pcl ALIAS certreg_pcl)
+  target_link_libraries(certreg_pcl PUBLIC certreg pcl_common pcl_kdtree pcl_search
+    pcl_registration PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
+  set_target_properties(certreg_pcl PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME pcl)
+endif()
 
 if(CERTREG_BUILD_APPS)
   add_subdirectory(apps)
@@ -49,7 +65,11 @@ if(CERTREG_BUILD_BENCHMARKS)
 endif()
 
 include(CMakePackageConfigHelpers)
-install(TARGETS certreg EXPORT certregTargets
+set(CERTREG_INSTALLED_TARGETS certreg)
+if(CERTREG_BUILD_PCL)
+  list(APPEND CERTREG_INSTALLED_TARGETS certreg_pcl)
+endif()
+install(TARGETS ${CERTREG_INSTALLED_TARGETS} EXPORT certregTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

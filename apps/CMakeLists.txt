@@ -9,8 +9,18 @@ target_link_libraries(certreg_evaluation PUBLIC certreg::certreg Threads::Thread
   PRIVATE certreg_warnings)
 
 add_executable(certreg_app certreg/main.cpp certreg/solve_command.cpp
-  certreg/generate_command.cpp certreg/eval_command.cpp)
+  certreg/generate_command.cpp certreg/eval_command.cpp certreg/certificate_json.cpp)
 set_target_properties(certreg_app PROPERTIES OUTPUT_NAME certreg)
 target_link_libraries(certreg_app PRIVATE certreg::certreg certreg_evaluation CLI11::CLI11
   nlohmann_json::nlohmann_json certreg_warnings)
+if(CERTREG_BUILD_PCL)
+  # certreg icp and certreg scene: the PCL side of the tool.
+  find_package(PCL 1.10 REQUIRED COMPONENTS io features filters)
+  target_sources(certreg_app PRIVATE certreg/icp_command.cpp certreg/scene_command.cpp
+    certreg/cloud_io.cpp)
+  target_compile_definitions(certreg_app PRIVATE CERTREG_HAVE_PCL)
+  target_link_libraries(certreg_app PRIVATE certreg::pcl pcl_io pcl_features pcl_filters)
+  # GCC 12 reports false array-bounds positives in Eigen's SSE loads inside PCL's SVD estimator.
+  target_compile_options(certreg_app PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>)
+endif()
 install(TARGETS certreg_app RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -25,7 +25,8 @@ std::vector<SdpProblem> registrationSdps() {
     settings.sigma = 0.1 + 0.9 * (i % 4) / 3.0;
     const QuadraticForm form = buildQuadraticForm(generateProblem(settings, rng).correspondences);
     const MarginalForm marginal = marginalizeTranslation(form, 1e-10);
-    problems.push_back(buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened));
+    problems.push_back(
+        buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened));
   }
   return problems;
 }
@@ -84,7 +85,8 @@ void BM_SdpSolve_SDPA(benchmark::State& state) {
   SdpSolver solver(SdpSettings{kAccuracy, kAccuracy});
   double worst = 0.0;
   for (const SdpProblem& problem : problems) {
-    worst = std::max(worst, std::abs(solver.solve(problem).primal_objective - solveWithSdpa(problem)));
+    worst =
+        std::max(worst, std::abs(solver.solve(problem).primal_objective - solveWithSdpa(problem)));
   }
   state.counters["max_objective_difference"] = worst;
 }

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds certreg and registers the demo problem in data/.
+# Installs what is missing, builds certreg and registers the demo scans in data/ (made by
+# `certreg scene -o data/scene`) with PCL's ICP and the certified step, beside the known pose.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install_deps.sh
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DCERTREG_BUILD_TESTS=OFF
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release
 cmake --build build --target certreg_app
-head -n 3 data/demo.txt
-./build/apps/certreg solve data/demo.txt
+./build/apps/certreg icp data/scene_source.pcd data/scene_target.pcd --metric plane \
+  --max-distance 0.5 --truth data/scene_pose.txt

@@ -2,7 +2,7 @@
 # Installs the Debian 12 packages certreg builds and tests with (run as root); skips what is there.
 set -euo pipefail
 packages=(build-essential cmake ninja-build libeigen3-dev libgtest-dev libcli11-dev
-          nlohmann-json3-dev)
+          nlohmann-json3-dev libpcl-dev)
 missing=()
 for package in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" ||

@@ -223,25 +223,25 @@ RegistrationResult Registration::solve(const std::vector<Correspondence>& corres
     result.reason = "no correspondences";
     return result;
   }
-  int effective_count = 0;
   for (std::size_t i = 0; i < correspondences.size(); ++i) {
     if (const auto problem = validateCorrespondence(correspondences[i])) {
       result.offending_index = i;
       result.reason = *problem;
       return result;
     }
-    effective_count += effectiveCount(correspondences[i]);
-  }
-  if (effective_count < kMinimumEffectiveCount) {
-    result.effective_count = effective_count;
-    result.reason = "too few correspondences: m_hat = 3 points + 2 lines + planes = " +
-                    std::to_string(effective_count) + ", at least 7 needed";
-    return result;
   }
   return solve(buildQuadraticForm(correspondences));
 }
 
 RegistrationResult Registration::solve(const QuadraticForm& form) {
+  if (form.effective_count < kMinimumEffectiveCount) {
+    RegistrationResult result;
+    result.relaxation = settings_.relaxation;
+    result.effective_count = form.effective_count;
+    result.reason = "too few correspondences: m_hat = 3 points + 2 lines + planes = " +
+                    std::to_string(form.effective_count) + ", at least 7 needed";
+    return result;
+  }
   if (!form.M.allFinite() || !form.source_centroid.allFinite() ||
       !form.target_centroid.allFinite()) {
     RegistrationResult result;

@@ -23,6 +23,8 @@ if(CERTREG_BUILD_APPS)
   target_link_libraries(certreg_cli_tests PRIVATE nlohmann_json::nlohmann_json certreg::certreg)
   target_compile_definitions(certreg_cli_tests PRIVATE
     CERTREG_CLI="$<TARGET_FILE:certreg_app>"
+    CERTREG_PROJECT_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+    $<$<BOOL:${CERTREG_BUILD_PCL}>:CERTREG_CLI_HAS_ICP>
     CERTREG_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
   add_dependencies(certreg_cli_tests certreg_app)
   gtest_discover_tests(certreg_cli_tests DISCOVERY_TIMEOUT 60)
@@ -31,4 +33,16 @@ if(CERTREG_BUILD_APPS)
   target_link_libraries(certreg_eval_tests PRIVATE certreg_evaluation GTest::gtest_main
     certreg_warnings)
   gtest_discover_tests(certreg_eval_tests DISCOVERY_TIMEOUT 60)
+endif()
+
+if(CERTREG_BUILD_PCL)
+  find_package(PCL 1.10 REQUIRED COMPONENTS io features)
+  add_executable(certreg_pcl_tests test_pcl.cpp)
+  target_link_libraries(certreg_pcl_tests PRIVATE certreg::pcl pcl_io pcl_features
+    GTest::gtest_main certreg_warnings)
+  # GCC 12 reports false array-bounds positives in Eigen's SSE loads inside PCL's SVD estimator.
+  target_compile_options(certreg_pcl_tests PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>)
+  target_compile_definitions(certreg_pcl_tests PRIVATE
+    CERTREG_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+  gtest_discover_tests(certreg_pcl_tests DISCOVERY_TIMEOUT 60)
 endif()

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <Eigen/Geometry>
 #include <array>
 #include <cstdio>
 #include <fstream>
@@ -237,5 +238,91 @@ TEST(Cli, EvalRejectsBadOptionsWithExitCode2) {
   const CliRun run = runCli("eval subsets /nonexistent/file.txt");
   EXPECT_NE(run.err.find("/nonexistent/file.txt:0: cannot open file"), std::string::npos);
 }
+
+#ifdef CERTREG_CLI_HAS_ICP
+std::string lastLine(const std::string& text) {
+  std::istringstream lines(text);
+  std::string line, last;
+  while (std::getline(lines, line)) {
+    if (!line.empty()) last = line;
+  }
+  return last;
+}
+
+TEST(CliIcp, DemoScansRegisterToTheKnownPoseWithCertifiedSteps) {
+  const std::string data = CERTREG_PROJECT_DATA_DIR;
+  const std::string output = testing::TempDir() + "moved.pcd";
+  const CliRun run = runCli("icp " + data + "/scene_source.pcd " + data +
+                            "/scene_target.pcd --metric plane --max-distance 0.5 --truth " + data +
+                            "/scene_pose.txt --json --output " + output);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NE(run.out.find("iteration   1:"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("certified, relative gap"), std::string::npos);
+  const nlohmann::json result = nlohmann::json::parse(lastLine(run.out));
+  EXPECT_TRUE(result["converged"].get<bool>());
+  EXPECT_GT(result["iterations"].get<int>(), 1);
+  EXPECT_EQ(result["certified_steps"], result["iterations"]);
+  EXPECT_LT(result["rotation_error_deg"].get<double>(), 0.05);
+  EXPECT_LT(result["translation_error"].get<double>(), 0.01);
+  EXPECT_LT(result["fitness"].get<double>(), 0.01);
+  ASSERT_EQ(result["transformation"].size(), 4u);
+  EXPECT_EQ(result["transformation"][3], nlohmann::json({0.0, 0.0, 0.0, 1.0}));
+  const nlohmann::json& certificate = result["final_certificate"];
+  EXPECT_EQ(certificate["status"], "certified");
+  for (const char* key :
+       {"rotation", "translation", "cost", "lower_bound", "relative_gap", "min_eigenvalue",
+        "second_eigenvalue", "m_hat", "iterations", "solve_time_us", "relaxation"}) {
+    EXPECT_TRUE(certificate.contains(key)) << key;
+  }
+  std::ifstream moved(output);
+  EXPECT_TRUE(moved.good()) << output;
+}
+
+TEST(CliIcp, UnreadableEmptyAndNonFiniteCloudsExitWith2) {
+  const std::string data = CERTREG_PROJECT_DATA_DIR;
+  const std::string target = data + "/scene_target.pcd";
+  const std::string header =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nVIEWPOINT 0 0 0 1 0 0 0\n";
+  const std::string empty =
+      writeTemp("empty.pcd", header + "WIDTH 0\nHEIGHT 1\nPOINTS 0\nDATA ascii\n");
+  const std::string nan =
+      writeTemp("nan.pcd", header +
+                               "WIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\nnan nan nan\n"
+                               "nan 1 2\n");
+  const std::string garbage = writeTemp("garbage.pcd", "this is not a point cloud\n");
+  const std::string garbage_ply = writeTemp("garbage.ply", "this is not a point cloud\n");
+  const std::pair<std::string, std::string> cases[] = {
+      {"icp /nonexistent/a.pcd " + target, "/nonexistent/a.pcd: cannot open file"},
+      {"icp " + target + " /nonexistent/b.ply", "/nonexistent/b.ply: cannot open file"},
+      {"icp " + empty + " " + target, empty + ": empty cloud"},
+      {"icp " + nan + " " + target, nan + ": no finite point"},
+      {"icp " + garbage + " " + target, garbage + ": cannot read file"},
+      {"icp " + target + " " + garbage_ply, garbage_ply + ": cannot read file"},
+      {"icp " + target + " " + target + " --init /nonexistent/init.txt",
+       "/nonexistent/init.txt: cannot open file"},
+  };
+  for (const auto& [arguments, message] : cases) {
+    const CliRun run = runCli(arguments);
+    EXPECT_EQ(run.exit_code, 2) << arguments;
+    EXPECT_NE(run.err.find(message), std::string::npos) << arguments << "\n" << run.err;
+  }
+}
+
+TEST(CliIcp, SceneWritesTwoScansAndTheirPose) {
+  const std::string prefix = testing::TempDir() + "scene_test";
+  const CliRun run = runCli("scene -o " + prefix + " --seed 4 --rotation 30");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  std::ifstream pose(prefix + "_pose.txt");
+  std::string comment;
+  std::getline(pose, comment);
+  Eigen::Matrix4d T;
+  for (int i = 0; i < 16; ++i) pose >> T(i / 4, i % 4);
+  ASSERT_TRUE(pose) << "16 numbers expected";
+  EXPECT_NEAR(Eigen::AngleAxisd(Eigen::Matrix3d(T.topLeftCorner<3, 3>())).angle(), M_PI / 6.0,
+              1e-12);
+  EXPECT_TRUE(std::ifstream(prefix + "_source.pcd").good());
+  EXPECT_TRUE(std::ifstream(prefix + "_target.pcd").good());
+}
+#endif
 
 }  // namespace

@@ -14,5 +14,9 @@ struct Command {
 Command addSolveCommand(CLI::App& app);
 Command addGenerateCommand(CLI::App& app);
 Command addEvalCommand(CLI::App& app);
+#ifdef CERTREG_HAVE_PCL
+Command addIcpCommand(CLI::App& app);
+Command addSceneCommand(CLI::App& app);
+#endif
 
 }  // namespace certreg::app

@@ -6,9 +6,13 @@
 int main(int argc, char** argv) {
   CLI::App app{"certreg: certified globally optimal 3D registration"};
   app.require_subcommand(1);
-  const std::vector<certreg::app::Command> commands = {certreg::app::addSolveCommand(app),
-                                                       certreg::app::addGenerateCommand(app),
-                                                       certreg::app::addEvalCommand(app)};
+  std::vector<certreg::app::Command> commands = {certreg::app::addSolveCommand(app),
+                                                 certreg::app::addGenerateCommand(app),
+                                                 certreg::app::addEvalCommand(app)};
+#ifdef CERTREG_HAVE_PCL
+  commands.push_back(certreg::app::addIcpCommand(app));
+  commands.push_back(certreg::app::addSceneCommand(app));
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "certificate_json.hpp"
 #include "certreg/correspondence_file.hpp"
 #include "certreg/registration.hpp"
 #include "commands.hpp"
@@ -20,28 +21,8 @@ struct SolveOptions {
 };
 
 nlohmann::json toJson(const std::string& file, const RegistrationResult& result) {
-  nlohmann::json rotation = nlohmann::json::array();
-  for (int i = 0; i < 3; ++i) {
-    rotation.push_back(
-        {result.R_target_source(i, 0), result.R_target_source(i, 1), result.R_target_source(i, 2)});
-  }
-  nlohmann::json out = {
-      {"file", file},
-      {"status", toString(result.status)},
-      {"rotation", rotation},
-      {"translation",
-       {result.t_target_source.x(), result.t_target_source.y(), result.t_target_source.z()}},
-      {"cost", result.cost},
-      {"lower_bound", result.lower_bound},
-      {"relative_gap", result.relative_gap},
-      {"min_eigenvalue", result.min_eigenvalue},
-      {"second_eigenvalue", result.second_eigenvalue},
-      {"m_hat", result.effective_count},
-      {"iterations", result.iterations},
-      {"solve_time_us", result.solve_time_us},
-      {"relaxation", toString(result.relaxation)},
-  };
-  if (!result.reason.empty() && !result.certified()) out["error"] = result.reason;
+  nlohmann::json out = certificateJson(result);
+  out["file"] = file;
   return out;
 }
 

@@ -5,6 +5,7 @@
 #include "certreg/quadratic_form.hpp"
 #include "certreg/registration.hpp"
 #include "certreg/relaxation.hpp"
+#include "certreg/scene.hpp"
 #include "certreg/sdp_solver.hpp"
 #include "certreg/so3.hpp"
 #include "certreg/synthetic.hpp"

@@ -75,7 +75,8 @@ class Registration {
 
   /// Validates the correspondences, builds the form and solves.
   RegistrationResult solve(const std::vector<Correspondence>& correspondences);
-  /// Solves from an already accumulated form (the inputs were valid).
+  /// Solves from an already accumulated form of valid inputs; a form with m_hat < 7 or with
+  /// overflowed entries is `invalid_input`.
   RegistrationResult solve(const QuadraticForm& form);
 
   const RegistrationSettings& settings() const { return settings_; }

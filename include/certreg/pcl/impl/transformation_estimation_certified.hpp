@@ -1,0 +1,241 @@
+#pragma once
+
+#include <pcl/common/point_tests.h>
+#include <pcl/point_types.h>
+
+#include <cmath>
+#include <string>
+
+#include "certreg/pcl/transformation_estimation_certified.hpp"
+#include "certreg/quadratic_form.hpp"
+
+namespace certreg {
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+TransformationEstimationCertified<PointSource, PointTarget, Scalar>::
+    TransformationEstimationCertified(const RegistrationSettings& settings)
+    : settings_(settings), registration_(settings) {}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+Metric TransformationEstimationCertified<PointSource, PointTarget, Scalar>::metric() const {
+  if (metric_ != Metric::kDefault) return metric_;
+  return pcl::traits::has_normal_v<PointTarget> ? Metric::kPointToPlane : Metric::kPointToPoint;
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+RegistrationResult
+TransformationEstimationCertified<PointSource, PointTarget, Scalar>::lastCertificate() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return last_certificate_;
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+std::size_t TransformationEstimationCertified<PointSource, PointTarget, Scalar>::lastUsedCount()
+    const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return last_used_;
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+std::size_t TransformationEstimationCertified<PointSource, PointTarget, Scalar>::lastSkippedCount()
+    const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return last_skipped_;
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::
+    estimateRigidTransformation(const pcl::PointCloud<PointSource>& cloud_src,
+                                const pcl::PointCloud<PointTarget>& cloud_tgt,
+                                Matrix4& transformation_matrix) const {
+  if (cloud_src.size() != cloud_tgt.size()) {
+    estimate(cloud_src, cloud_tgt, {}, transformation_matrix,
+             "source and target clouds differ in size (" + std::to_string(cloud_src.size()) +
+                 " and " + std::to_string(cloud_tgt.size()) + " points)");
+    return;
+  }
+  std::vector<Pair> pairs(cloud_src.size());
+  for (std::size_t i = 0; i < pairs.size(); ++i) pairs[i] = {i, i, 1.0};
+  estimate(cloud_src, cloud_tgt, pairs, transformation_matrix, "");
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::
+    estimateRigidTransformation(const pcl::PointCloud<PointSource>& cloud_src,
+                                const pcl::Indices& indices_src,
+                                const pcl::PointCloud<PointTarget>& cloud_tgt,
+                                Matrix4& transformation_matrix) const {
+  if (indices_src.size() != cloud_tgt.size()) {
+    estimate(cloud_src, cloud_tgt, {}, transformation_matrix,
+             "source indices and target cloud differ in size (" +
+                 std::to_string(indices_src.size()) + " and " + std::to_string(cloud_tgt.size()) +
+                 ")");
+    return;
+  }
+  std::vector<Pair> pairs(indices_src.size());
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    pairs[i] = {static_cast<std::size_t>(indices_src[i]), i, 1.0};
+  }
+  estimate(cloud_src, cloud_tgt, pairs, transformation_matrix, "");
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::
+    estimateRigidTransformation(const pcl::PointCloud<PointSource>& cloud_src,
+                                const pcl::Indices& indices_src,
+                                const pcl::PointCloud<PointTarget>& cloud_tgt,
+                                const pcl::Indices& indices_tgt,
+                                Matrix4& transformation_matrix) const {
+  if (indices_src.size() != indices_tgt.size()) {
+    estimate(cloud_src, cloud_tgt, {}, transformation_matrix,
+             "source and target indices differ in size (" + std::to_string(indices_src.size()) +
+                 " and " + std::to_string(indices_tgt.size()) + ")");
+    return;
+  }
+  std::vector<Pair> pairs(indices_src.size());
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    pairs[i] = {static_cast<std::size_t>(indices_src[i]), static_cast<std::size_t>(indices_tgt[i]),
+                1.0};
+  }
+  estimate(cloud_src, cloud_tgt, pairs, transformation_matrix, "");
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::
+    estimateRigidTransformation(const pcl::PointCloud<PointSource>& cloud_src,
+                                const pcl::PointCloud<PointTarget>& cloud_tgt,
+                                const pcl::Correspondences& correspondences,
+                                Matrix4& transformation_matrix) const {
+  std::vector<Pair> pairs(correspondences.size());
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const pcl::Correspondence& c = correspondences[i];
+    pairs[i] = {static_cast<std::size_t>(c.index_query), static_cast<std::size_t>(c.index_match),
+                use_correspondence_weights_ ? static_cast<double>(c.weight) : 1.0};
+  }
+  estimate(cloud_src, cloud_tgt, pairs, transformation_matrix, "");
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::estimate(
+    const pcl::PointCloud<PointSource>& cloud_src, const pcl::PointCloud<PointTarget>& cloud_tgt,
+    const std::vector<Pair>& pairs, Matrix4& transformation_matrix,
+    const std::string& input_error) const {
+  RegistrationResult result;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    last_used_ = 0;
+    last_skipped_ = 0;
+    if (input_error.empty()) {
+      result = solvePairs(cloud_src, cloud_tgt, pairs);
+    } else {
+      result.relaxation = settings_.relaxation;
+      result.reason = input_error;
+    }
+    last_certificate_ = result;
+  }
+  const Eigen::Matrix4d T = result.T_target_source();
+  transformation_matrix = (result.status != RegistrationStatus::kInvalidInput && T.allFinite())
+                              ? Matrix4(T.cast<Scalar>())
+                              : Matrix4::Identity();
+  if (callback_) callback_(result);
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, Scalar>::solvePairs(
+    const pcl::PointCloud<PointSource>& cloud_src, const pcl::PointCloud<PointTarget>& cloud_tgt,
+    const std::vector<Pair>& pairs) const {
+  RegistrationResult invalid;
+  invalid.relaxation = settings_.relaxation;
+  auto reject = [&](std::string reason, std::optional<std::size_t> index = std::nullopt) {
+    invalid.reason = std::move(reason);
+    invalid.offending_index = index;
+    return invalid;
+  };
+  const Metric used_metric = metric();
+  if (pairs.empty()) return reject("no correspondences");
+  if (used_metric == Metric::kPointToPlane && !pcl::traits::has_normal_v<PointTarget>) {
+    return reject("point-to-plane needs target normals: the target point type has none");
+  }
+  if (used_metric == Metric::kMixed &&
+      (!target_primitives_ || target_primitives_->size() != cloud_tgt.size())) {
+    return reject(
+        "mixed metric: " + std::to_string(target_primitives_ ? target_primitives_->size() : 0) +
+        " target primitives for a target cloud of " + std::to_string(cloud_tgt.size()) + " points");
+  }
+  if (!weights_.empty() && weights_.size() != pairs.size()) {
+    return reject("weights: " + std::to_string(weights_.size()) + " given for " +
+                  std::to_string(pairs.size()) + " correspondences");
+  }
+
+  // Pass 1: what each pair is (skipping non-finite data), and the centroids (notes sec. 3).
+  struct Term {
+    Eigen::Vector3d x, y, direction;
+    PrimitiveType type;
+    double weight;
+  };
+  std::vector<Term> terms;
+  terms.reserve(pairs.size());
+  Eigen::Vector3d source_sum = Eigen::Vector3d::Zero();
+  Eigen::Vector3d target_sum = Eigen::Vector3d::Zero();
+  std::size_t skipped = 0;
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const Pair& pair = pairs[k];
+    if (pair.source >= cloud_src.size() || pair.target >= cloud_tgt.size()) {
+      return reject("index out of range", k);
+    }
+    const double weight = pair.weight * (weights_.empty() ? 1.0 : weights_[k]);
+    if (!std::isfinite(weight)) return reject("non-finite value", k);
+    if (weight < 0.0) return reject("negative weight", k);
+    const PointSource& source = cloud_src[pair.source];
+    const PointTarget& target = cloud_tgt[pair.target];
+    Term term{source.getVector3fMap().template cast<double>(),
+              target.getVector3fMap().template cast<double>(), Eigen::Vector3d::Zero(),
+              PrimitiveType::kPoint, weight};
+    if (used_metric == Metric::kPointToPlane) {
+      if constexpr (pcl::traits::has_normal_v<PointTarget>) {
+        term.type = PrimitiveType::kPlane;
+        term.direction = target.getNormalVector3fMap().template cast<double>();
+      }
+    } else if (used_metric == Metric::kMixed) {
+      const PointPrimitive& primitive = (*target_primitives_)[pair.target];
+      term.type = primitive.type;
+      term.direction = primitive.direction.template cast<double>();
+    }
+    const bool needs_direction = term.type != PrimitiveType::kPoint;
+    const double direction_norm = term.direction.norm();
+    if (!term.x.allFinite() || !term.y.allFinite() ||
+        (needs_direction && !(std::isfinite(direction_norm) && direction_norm > 0.0))) {
+      ++skipped;
+      continue;
+    }
+    if (needs_direction) term.direction /= direction_norm;
+    source_sum += term.x;
+    target_sum += term.y;
+    terms.push_back(term);
+  }
+  last_used_ = terms.size();
+  last_skipped_ = skipped;
+  if (terms.empty()) {
+    return reject("no finite correspondences (" + std::to_string(skipped) + " skipped)");
+  }
+
+  // Pass 2: the quadratic form (eq. 9) from the centred data, then the certified solve.
+  const double count = static_cast<double>(terms.size());
+  QuadraticFormAccumulator accumulator(source_sum / count, target_sum / count);
+  for (const Term& term : terms) {
+    switch (term.type) {
+      case PrimitiveType::kPoint:
+        accumulator.addPointToPoint(term.x, term.y, term.weight);
+        break;
+      case PrimitiveType::kLine:
+        accumulator.addPointToLine(term.x, term.y, term.direction, term.weight);
+        break;
+      case PrimitiveType::kPlane:
+        accumulator.addPointToPlane(term.x, term.y, term.direction, term.weight);
+        break;
+    }
+  }
+  return registration_.solve(accumulator.form());
+}
+
+}  // namespace certreg

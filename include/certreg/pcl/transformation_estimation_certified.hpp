@@ -1,0 +1,133 @@
+#pragma once
+
+#include <pcl/correspondence.h>
+#include <pcl/point_cloud.h>
+#include <pcl/registration/transformation_estimation.h>
+
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "certreg/pcl/primitives.hpp"
+#include "certreg/registration.hpp"
+
+namespace certreg {
+
+/// Which distance the estimator minimises.
+enum class Metric {
+  kDefault,       // point-to-plane when the target point type has normals, else point-to-point
+  kPointToPoint,  // ||R x + t - y||^2
+  kPointToPlane,  // (n^T (R x + t - y))^2 with the target's normals
+  kMixed,         // per target point, the primitive given by setTargetPrimitives
+};
+
+const char* toString(Metric metric);
+
+/// A drop-in pcl::registration::TransformationEstimation that returns the globally optimal rigid
+/// transform of the correspondences, with a certificate (Briales & Gonzalez-Jimenez, CVPR 2017).
+/// Inside ICP it is called once per iteration with the source already moved by the current
+/// estimate, and returns the step.
+///
+/// Non-finite points, and for point-to-plane non-finite or zero normals, are skipped. Invalid
+/// input (no usable correspondence, m_hat < 7, misaligned weights or primitives, indices out of
+/// range) gives the identity; degenerate input gives the best valid pose the solver found. The
+/// output matrix is always set, and lastCertificate() says why.
+///
+/// Thread safety: the PCL interface is const, but an instance keeps the solver workspace and the
+/// last certificate; calls on one instance are serialised by a mutex (safe, not parallel). Use
+/// one instance per thread to run registrations in parallel. The callback runs on the calling
+/// thread, after the lock is released.
+template <typename PointSource, typename PointTarget, typename Scalar = float>
+class TransformationEstimationCertified
+    : public pcl::registration::TransformationEstimation<PointSource, PointTarget, Scalar> {
+ public:
+  using Base = pcl::registration::TransformationEstimation<PointSource, PointTarget, Scalar>;
+  using Matrix4 = typename Base::Matrix4;
+  using Ptr = std::shared_ptr<TransformationEstimationCertified>;
+  using ConstPtr = std::shared_ptr<const TransformationEstimationCertified>;
+  using CertificateCallback = std::function<void(const RegistrationResult&)>;
+
+  explicit TransformationEstimationCertified(const RegistrationSettings& settings = {});
+
+  void estimateRigidTransformation(const pcl::PointCloud<PointSource>& cloud_src,
+                                   const pcl::PointCloud<PointTarget>& cloud_tgt,
+                                   Matrix4& transformation_matrix) const override;
+  void estimateRigidTransformation(const pcl::PointCloud<PointSource>& cloud_src,
+                                   const pcl::Indices& indices_src,
+                                   const pcl::PointCloud<PointTarget>& cloud_tgt,
+                                   Matrix4& transformation_matrix) const override;
+  void estimateRigidTransformation(const pcl::PointCloud<PointSource>& cloud_src,
+                                   const pcl::Indices& indices_src,
+                                   const pcl::PointCloud<PointTarget>& cloud_tgt,
+                                   const pcl::Indices& indices_tgt,
+                                   Matrix4& transformation_matrix) const override;
+  void estimateRigidTransformation(const pcl::PointCloud<PointSource>& cloud_src,
+                                   const pcl::PointCloud<PointTarget>& cloud_tgt,
+                                   const pcl::Correspondences& correspondences,
+                                   Matrix4& transformation_matrix) const override;
+
+  void setMetric(Metric metric) { metric_ = metric; }
+  /// The metric in use: kDefault resolved for the target point type.
+  Metric metric() const;
+
+  /// Per target point (indexed like the target cloud), the primitive it stands for, for the
+  /// mixed metric; see classifyPrimitives.
+  void setTargetPrimitives(std::shared_ptr<const std::vector<PointPrimitive>> primitives) {
+    target_primitives_ = std::move(primitives);
+  }
+
+  /// Weights (>= 0, finite) aligned with the correspondences of the following calls: the
+  /// pcl::Correspondences entries, the index lists, or the points. Empty: all 1.
+  void setWeights(std::vector<double> weights) { weights_ = std::move(weights); }
+
+  /// Opt-in: read pcl::Correspondence::weight as a weight. Off by default, because inside ICP
+  /// that field (a union with `distance`) holds the squared nearest-neighbour distance.
+  void setUseCorrespondenceWeights(bool use) { use_correspondence_weights_ = use; }
+
+  /// Called with every certificate, for example to log each ICP step.
+  void setCertificateCallback(CertificateCallback callback) { callback_ = std::move(callback); }
+
+  /// The certificate of the last call (status, cost, bound, gap, ...; certified()).
+  RegistrationResult lastCertificate() const;
+  /// Correspondences the last call used, and those it skipped (non-finite point or normal,
+  /// zero normal).
+  std::size_t lastUsedCount() const;
+  std::size_t lastSkippedCount() const;
+
+  const RegistrationSettings& settings() const { return settings_; }
+
+ private:
+  struct Pair {
+    std::size_t source;
+    std::size_t target;
+    double weight;
+  };
+  // Solves (or reports input_error when not empty), records the certificate, sets the matrix.
+  void estimate(const pcl::PointCloud<PointSource>& cloud_src,
+                const pcl::PointCloud<PointTarget>& cloud_tgt, const std::vector<Pair>& pairs,
+                Matrix4& transformation_matrix, const std::string& input_error) const;
+  RegistrationResult solvePairs(const pcl::PointCloud<PointSource>& cloud_src,
+                                const pcl::PointCloud<PointTarget>& cloud_tgt,
+                                const std::vector<Pair>& pairs) const;
+
+  RegistrationSettings settings_;
+  Metric metric_ = Metric::kDefault;
+  std::shared_ptr<const std::vector<PointPrimitive>> target_primitives_;
+  std::vector<double> weights_;
+  bool use_correspondence_weights_ = false;
+  CertificateCallback callback_;
+
+  mutable std::mutex mutex_;  // guards the members below
+  mutable Registration registration_;
+  mutable RegistrationResult last_certificate_;
+  mutable std::size_t last_used_ = 0;
+  mutable std::size_t last_skipped_ = 0;
+};
+
+}  // namespace certreg
+
+#ifdef PCL_NO_PRECOMPILE
+#include "certreg/pcl/impl/transformation_estimation_certified.hpp"
+#endif

@@ -1,0 +1,426 @@
+#include <gtest/gtest.h>
+#include <pcl/features/normal_3d.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
+#include <pcl/registration/icp.h>
+#include <pcl/registration/transformation_estimation_point_to_plane_lls.h>
+#include <pcl/registration/transformation_estimation_svd.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <fstream>
+#include <random>
+#include <thread>
+
+#include "certreg/pcl/primitives.hpp"
+#include "certreg/pcl/transformation_estimation_certified.hpp"
+#include "certreg/scene.hpp"
+#include "certreg/so3.hpp"
+
+namespace certreg {
+namespace {
+
+constexpr double kDegree = M_PI / 180.0;
+
+std::string sharedData(const std::string& name) {
+  return std::string(CERTREG_SHARED_DATA_DIR) + "/" + name;
+}
+
+template <typename PointT>
+bool loadShared(const std::string& name, pcl::PointCloud<PointT>& cloud) {
+  const std::string path = sharedData(name);
+  return std::ifstream(path).good() && pcl::io::loadPCDFile(path, cloud) == 0;
+}
+
+// PCL's estimator API test pose: quaternion (0.9, 0.1, -0.25, 0.15) normalised, t (0.5, -2, 1).
+Eigen::Isometry3d pclTestPose() {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(0.9, 0.1, -0.25, 0.15).normalized().toRotationMatrix();
+  T.translation() = Eigen::Vector3d(0.5, -2.0, 1.0);
+  return T;
+}
+
+template <typename Matrix>
+double rotationError(const Matrix& T, const Eigen::Isometry3d& truth) {
+  return geodesicAngle(T.template topLeftCorner<3, 3>().template cast<double>(), truth.linear());
+}
+
+template <typename Matrix>
+double translationError(const Matrix& T, const Eigen::Isometry3d& truth) {
+  return (T.template topRightCorner<3, 1>().template cast<double>() - truth.translation()).norm();
+}
+
+template <typename PointT>
+pcl::PointCloud<PointT> transformed(const pcl::PointCloud<PointT>& cloud,
+                                    const Eigen::Isometry3d& T) {
+  pcl::PointCloud<PointT> out = cloud;
+  for (PointT& p : out) {
+    p.getVector3fMap() = (T * p.getVector3fMap().template cast<double>()).template cast<float>();
+    if constexpr (pcl::traits::has_normal_v<PointT>) {
+      p.getNormalVector3fMap() =
+          (T.linear() * p.getNormalVector3fMap().template cast<double>()).template cast<float>();
+    }
+  }
+  return out;
+}
+
+template <typename Scalar>
+void checkBunnyRecovery(double tolerance) {
+  pcl::PointCloud<pcl::PointXYZ> source;
+  if (!loadShared("bun4.pcd", source))
+    GTEST_SKIP() << "shared data not found at " << sharedData("");
+  const Eigen::Isometry3d truth = pclTestPose();
+  const pcl::PointCloud<pcl::PointXYZ> target = transformed(source, truth);
+  TransformationEstimationCertified<pcl::PointXYZ, pcl::PointXYZ, Scalar> estimator;
+  pcl::Indices indices(source.size());
+  pcl::Correspondences correspondences;
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    indices[i] = static_cast<pcl::index_t>(i);
+    correspondences.emplace_back(static_cast<int>(i), static_cast<int>(i), 0.0f);
+  }
+  using Matrix4 = Eigen::Matrix<Scalar, 4, 4>;
+  Matrix4 by_clouds, by_source_indices, by_both_indices, by_correspondences;
+  estimator.estimateRigidTransformation(source, target, by_clouds);
+  EXPECT_TRUE(estimator.lastCertificate().certified()) << estimator.lastCertificate().message();
+  estimator.estimateRigidTransformation(source, indices, target, by_source_indices);
+  EXPECT_TRUE(estimator.lastCertificate().certified());
+  estimator.estimateRigidTransformation(source, indices, target, indices, by_both_indices);
+  EXPECT_TRUE(estimator.lastCertificate().certified());
+  estimator.estimateRigidTransformation(source, target, correspondences, by_correspondences);
+  EXPECT_TRUE(estimator.lastCertificate().certified());
+  for (const Matrix4& T : {by_clouds, by_source_indices, by_both_indices, by_correspondences}) {
+    EXPECT_LE(rotationError(T, truth), tolerance);
+    EXPECT_LE(translationError(T, truth), tolerance);
+    EXPECT_EQ(T.row(3), Matrix4::Identity().row(3));
+  }
+}
+
+TEST(PclEstimator, BunnyMovedByPclsTestPoseIsRecoveredInDouble) {
+  checkBunnyRecovery<double>(1e-6);
+}
+
+TEST(PclEstimator, BunnyMovedByPclsTestPoseIsRecoveredInFloat) { checkBunnyRecovery<float>(1e-4); }
+
+// A smooth, asymmetric surface z = f(x, y) on [-1, 1]^2 with its analytic normals.
+pcl::PointCloud<pcl::PointNormal> smoothSurface() {
+  pcl::PointCloud<pcl::PointNormal> cloud;
+  for (int i = 0; i < 30; ++i) {
+    for (int j = 0; j < 30; ++j) {
+      const double x = -1.0 + 2.0 * i / 29.0;
+      const double y = -1.0 + 2.0 * j / 29.0;
+      const double z = 0.3 * std::sin(2.0 * x) * std::cos(1.5 * y) + 0.1 * x * y + 0.2 * x * x;
+      const double fx = 0.6 * std::cos(2.0 * x) * std::cos(1.5 * y) + 0.1 * y + 0.4 * x;
+      const double fy = -0.45 * std::sin(2.0 * x) * std::sin(1.5 * y) + 0.1 * x;
+      pcl::PointNormal p;
+      p.getVector3fMap() = Eigen::Vector3f(float(x), float(y), float(z));
+      p.getNormalVector3fMap() = Eigen::Vector3d(-fx, -fy, 1.0).normalized().cast<float>();
+      cloud.push_back(p);
+    }
+  }
+  return cloud;
+}
+
+TEST(PclEstimator, PointToPlaneIsExactOnASmoothSurfaceWhereLinearisedLlsIsOnlyClose) {
+  const pcl::PointCloud<pcl::PointNormal> source = smoothSurface();
+  TransformationEstimationCertified<pcl::PointNormal, pcl::PointNormal, double> certified;
+  pcl::registration::TransformationEstimationPointToPlaneLLS<pcl::PointNormal, pcl::PointNormal,
+                                                             double>
+      lls;
+  ASSERT_EQ(certified.metric(), Metric::kPointToPlane);
+  const Eigen::Vector3d axis = Eigen::Vector3d(0.3, -0.5, 0.8).normalized();
+  for (const double degrees : {5.0, 30.0, 60.0, 90.0}) {
+    Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+    truth.linear() = Eigen::AngleAxisd(degrees * kDegree, axis).toRotationMatrix();
+    truth.translation() = Eigen::Vector3d(0.3, -0.2, 0.5);
+    const pcl::PointCloud<pcl::PointNormal> target = transformed(source, truth);
+    Eigen::Matrix4d ours, theirs;
+    certified.estimateRigidTransformation(source, target, ours);
+    lls.estimateRigidTransformation(source, target, theirs);
+    EXPECT_TRUE(certified.lastCertificate().certified()) << degrees;
+    // Float storage of the clouds limits "exact" to about 1e-7.
+    EXPECT_LE(rotationError(ours, truth), 1e-6) << degrees;
+    EXPECT_LE(translationError(ours, truth), 1e-6) << degrees;
+    // LLS linearises the rotation (sin a ~ a, cos a ~ 1): close at small angles, lost at large.
+    const double lls_error = rotationError(theirs, truth);
+    if (degrees <= 5.0) {
+      EXPECT_LE(lls_error, 1e-2) << degrees;
+      EXPECT_GE(lls_error, 1e-4) << degrees;
+    } else {
+      EXPECT_GE(lls_error, 1e-2) << degrees;
+    }
+    if (degrees >= 90.0) {
+      EXPECT_GE(lls_error, 10.0 * kDegree);
+    }
+    std::cout << degrees << " deg: certified error " << rotationError(ours, truth) / kDegree
+              << " deg, LLS error " << lls_error / kDegree << " deg\n";
+  }
+}
+
+TEST(PclIcp, PointToPointOnTheBunnyMatchesPclsSvdEstimatorAndEndsCertified) {
+  auto bun0 = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  auto bun4 = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  if (!loadShared("bun0.pcd", *bun0) || !loadShared("bun4.pcd", *bun4)) {
+    GTEST_SKIP() << "shared data not found at " << sharedData("");
+  }
+  auto run = [&](const pcl::registration::TransformationEstimation<pcl::PointXYZ,
+                                                                   pcl::PointXYZ>::Ptr& estimator) {
+    pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
+    icp.setInputSource(bun0);
+    icp.setInputTarget(bun4);
+    icp.setMaximumIterations(50);
+    icp.setMaxCorrespondenceDistance(0.05);
+    icp.setTransformationEpsilon(1e-8);
+    icp.setTransformationEstimation(estimator);
+    pcl::PointCloud<pcl::PointXYZ> aligned;
+    icp.align(aligned);
+    EXPECT_TRUE(icp.hasConverged());
+    return Eigen::Matrix4f(icp.getFinalTransformation());
+  };
+  auto certified =
+      std::make_shared<TransformationEstimationCertified<pcl::PointXYZ, pcl::PointXYZ>>();
+  int steps = 0;
+  int certified_steps = 0;
+  certified->setCertificateCallback([&](const RegistrationResult& certificate) {
+    ++steps;
+    certified_steps += certificate.certified() ? 1 : 0;
+  });
+  const Eigen::Matrix4f ours = run(certified);
+  const Eigen::Matrix4f svd =
+      run(std::make_shared<
+          pcl::registration::TransformationEstimationSVD<pcl::PointXYZ, pcl::PointXYZ>>());
+  EXPECT_TRUE(certified->lastCertificate().certified());
+  EXPECT_GT(steps, 1);
+  EXPECT_EQ(certified_steps, steps);
+  EXPECT_LE((ours - svd).cwiseAbs().maxCoeff(), 1e-4) << "\n" << ours << "\n\n" << svd;
+  EXPECT_NEAR(ours(0, 0), 0.8806, 2e-3);  // PCL's own test value for this pair
+}
+
+TEST(PclIcp, WithNormalsConvergesOnTheBunny) {
+  auto bun0 = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  pcl::PointCloud<pcl::PointXYZ> bun4_xyz;
+  if (!loadShared("bun0.pcd", *bun0) || !loadShared("bun4.pcd", bun4_xyz)) {
+    GTEST_SKIP() << "shared data not found at " << sharedData("");
+  }
+  // bun4 has no normals: estimate them.
+  auto bun4 = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  pcl::copyPointCloud(bun4_xyz, *bun4);
+  pcl::NormalEstimation<pcl::PointNormal, pcl::PointNormal> normals;
+  normals.setInputCloud(bun4);
+  normals.setKSearch(15);
+  normals.compute(*bun4);
+  pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> icp;
+  icp.setInputSource(bun0);
+  icp.setInputTarget(bun4);
+  icp.setMaximumIterations(50);
+  icp.setMaxCorrespondenceDistance(0.05);
+  icp.setTransformationEpsilon(1e-8);
+  // After construction: IterativeClosestPointWithNormals installs its own estimator there.
+  auto certified =
+      std::make_shared<TransformationEstimationCertified<pcl::PointNormal, pcl::PointNormal>>();
+  icp.setTransformationEstimation(certified);
+  pcl::PointCloud<pcl::PointNormal> aligned;
+  icp.align(aligned);
+  EXPECT_TRUE(icp.hasConverged());
+  EXPECT_LT(icp.getFitnessScore(), 1e-4);
+  EXPECT_NEAR(icp.getFinalTransformation()(0, 0), 0.8806, 2e-2);
+  const RegistrationResult last = certified->lastCertificate();
+  EXPECT_NE(last.status, RegistrationStatus::kInvalidInput) << last.message();
+}
+
+using XyzEstimator = TransformationEstimationCertified<pcl::PointXYZ, pcl::PointXYZ, double>;
+
+pcl::PointCloud<pcl::PointXYZ> randomCloud(std::size_t n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> uniform(-1.0f, 1.0f);
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  for (std::size_t i = 0; i < n; ++i) cloud.emplace_back(uniform(rng), uniform(rng), uniform(rng));
+  return cloud;
+}
+
+TEST(PclEstimator, BadInputSetsTheIdentityAndSaysWhy) {
+  const pcl::PointCloud<pcl::PointXYZ> cloud = randomCloud(10, 1);
+  const pcl::PointCloud<pcl::PointXYZ> moved = transformed(cloud, pclTestPose());
+  XyzEstimator estimator;
+  Eigen::Matrix4d T = Eigen::Matrix4d::Constant(7.0);
+  auto expectIdentityWith = [&](const std::string& message) {
+    EXPECT_EQ(T, Eigen::Matrix4d::Identity());
+    const RegistrationResult certificate = estimator.lastCertificate();
+    EXPECT_EQ(certificate.status, RegistrationStatus::kInvalidInput);
+    EXPECT_EQ(certificate.message(), message);
+    T = Eigen::Matrix4d::Constant(7.0);
+  };
+  estimator.estimateRigidTransformation(cloud, moved, pcl::Correspondences{}, T);
+  expectIdentityWith("no correspondences");
+  estimator.estimateRigidTransformation(cloud, randomCloud(9, 2), T);
+  expectIdentityWith("source and target clouds differ in size (10 and 9 points)");
+  estimator.estimateRigidTransformation(cloud, pcl::Indices{0, 1}, moved, T);
+  expectIdentityWith("source indices and target cloud differ in size (2 and 10)");
+  estimator.estimateRigidTransformation(cloud, pcl::Indices{0, 1}, moved, pcl::Indices{0}, T);
+  expectIdentityWith("source and target indices differ in size (2 and 1)");
+  estimator.estimateRigidTransformation(cloud, pcl::Indices{0, 1, 2}, moved, pcl::Indices{0, 1, 10},
+                                        T);
+  expectIdentityWith("correspondence 2: index out of range");
+  estimator.estimateRigidTransformation(cloud, pcl::Indices{0, 1}, moved, pcl::Indices{0, 1}, T);
+  expectIdentityWith(
+      "too few correspondences: m_hat = 3 points + 2 lines + planes = 6, at least 7 needed");
+  estimator.setWeights({1.0, 2.0});
+  estimator.estimateRigidTransformation(cloud, moved, T);
+  expectIdentityWith("weights: 2 given for 10 correspondences");
+  std::vector<double> weights(10, 1.0);
+  weights[4] = -1.0;
+  estimator.setWeights(weights);
+  estimator.estimateRigidTransformation(cloud, moved, T);
+  expectIdentityWith("correspondence 4: negative weight");
+  estimator.setWeights({});
+  estimator.setMetric(Metric::kPointToPlane);
+  estimator.estimateRigidTransformation(cloud, moved, T);
+  expectIdentityWith("point-to-plane needs target normals: the target point type has none");
+  estimator.setMetric(Metric::kMixed);
+  estimator.estimateRigidTransformation(cloud, moved, T);
+  expectIdentityWith("mixed metric: 0 target primitives for a target cloud of 10 points");
+  estimator.setMetric(Metric::kPointToPoint);
+  pcl::PointCloud<pcl::PointXYZ> all_nan = cloud;
+  for (auto& p : all_nan) p.x = std::numeric_limits<float>::quiet_NaN();
+  estimator.estimateRigidTransformation(all_nan, moved, T);
+  expectIdentityWith("no finite correspondences (10 skipped)");
+}
+
+TEST(PclEstimator, NonFinitePointsAndNormalsAreSkippedNotPropagated) {
+  pcl::PointCloud<pcl::PointNormal> source = smoothSurface();
+  const Eigen::Isometry3d truth = pclTestPose();
+  pcl::PointCloud<pcl::PointNormal> target = transformed(source, truth);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  source[3].x = nan;
+  target[10].z = nan;
+  target[20].normal_x = nan;
+  target[30].getNormalVector3fMap().setZero();
+  TransformationEstimationCertified<pcl::PointNormal, pcl::PointNormal, double> estimator;
+  Eigen::Matrix4d T;
+  estimator.estimateRigidTransformation(source, target, T);
+  EXPECT_EQ(estimator.lastSkippedCount(), 4u);
+  EXPECT_TRUE(estimator.lastCertificate().certified());
+  EXPECT_LE(rotationError(T, truth), 1e-6);
+}
+
+TEST(PclEstimator, DegenerateInputStillSetsAPoseAndSaysWhy) {
+  // All points identical: the rotation is not observable.
+  pcl::PointCloud<pcl::PointXYZ> same(20, 1, pcl::PointXYZ(1.0f, 2.0f, 3.0f));
+  XyzEstimator estimator;
+  Eigen::Matrix4d T = Eigen::Matrix4d::Constant(7.0);
+  estimator.estimateRigidTransformation(same, same, T);
+  EXPECT_EQ(estimator.lastCertificate().status, RegistrationStatus::kDegenerate);
+  EXPECT_TRUE(T.allFinite());
+  EXPECT_LE(
+      (T.topLeftCorner<3, 3>().transpose() * T.topLeftCorner<3, 3>() - Eigen::Matrix3d::Identity())
+          .norm(),
+      1e-12);
+}
+
+TEST(PclEstimator, CorrespondenceWeightIsReadOnlyAfterOptIn) {
+  const pcl::PointCloud<pcl::PointXYZ> source = randomCloud(30, 3);
+  pcl::PointCloud<pcl::PointXYZ> target = transformed(source, pclTestPose());
+  std::mt19937 rng(4);
+  std::normal_distribution<float> noise(0.0f, 0.05f);
+  for (auto& p : target) p.getVector3fMap() += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
+  pcl::Correspondences correspondences;
+  std::vector<double> weights;
+  for (int i = 0; i < 30; ++i) {
+    correspondences.emplace_back(i, i, 0.0f);
+    correspondences.back().weight = static_cast<float>(1 + i % 5);  // the union with `distance`
+    weights.push_back(1.0 + i % 5);
+  }
+  XyzEstimator estimator;
+  Eigen::Matrix4d ignored, unweighted, opted_in, explicit_weights;
+  estimator.estimateRigidTransformation(source, target, correspondences, ignored);
+  estimator.estimateRigidTransformation(source, target, unweighted);
+  estimator.setUseCorrespondenceWeights(true);
+  estimator.estimateRigidTransformation(source, target, correspondences, opted_in);
+  estimator.setUseCorrespondenceWeights(false);
+  estimator.setWeights(weights);
+  estimator.estimateRigidTransformation(source, target, correspondences, explicit_weights);
+  EXPECT_LE((ignored - unweighted).norm(), 1e-12);
+  EXPECT_LE((opted_in - explicit_weights).norm(), 1e-12);
+  EXPECT_GE((opted_in - unweighted).norm(), 1e-6);  // the weights do change the answer
+}
+
+TEST(PclEstimator, SeparateInstancesInThreadsGiveTheSerialAnswers) {
+  std::vector<pcl::PointCloud<pcl::PointXYZ>> sources, targets;
+  for (unsigned k = 0; k < 8; ++k) {
+    sources.push_back(randomCloud(50, 10 + k));
+    targets.push_back(transformed(sources.back(), pclTestPose()));
+  }
+  auto solveAll = [&](std::size_t begin, std::size_t step, std::vector<Eigen::Matrix4d>& out) {
+    XyzEstimator estimator;
+    for (std::size_t k = begin; k < sources.size(); k += step) {
+      estimator.estimateRigidTransformation(sources[k], targets[k], out[k]);
+    }
+  };
+  std::vector<Eigen::Matrix4d> serial(sources.size()), parallel(sources.size());
+  solveAll(0, 1, serial);
+  std::vector<std::thread> threads;
+  for (std::size_t t = 0; t < 4; ++t) threads.emplace_back([&, t] { solveAll(t, 4, parallel); });
+  for (std::thread& thread : threads) thread.join();
+  for (std::size_t k = 0; k < sources.size(); ++k) EXPECT_EQ(serial[k], parallel[k]);
+}
+
+TEST(PclPrimitives, PlanesEdgesAndCornersOfABoxAreLabelled) {
+  // The outside of a 2 x 2 x 2 box sampled every 0.05: faces, edges and corners.
+  pcl::PointCloud<pcl::PointXYZ> box;
+  const int n = 40;
+  for (int i = 0; i <= n; ++i) {
+    for (int j = 0; j <= n; ++j) {
+      const float a = -1.0f + 2.0f * static_cast<float>(i) / n;
+      const float b = -1.0f + 2.0f * static_cast<float>(j) / n;
+      for (const float side : {-1.0f, 1.0f}) {
+        box.emplace_back(side, a, b);
+        if (std::abs(a) < 1.0f) box.emplace_back(a, side, b);
+        if (std::abs(a) < 1.0f && std::abs(b) < 1.0f) box.emplace_back(a, b, side);
+      }
+    }
+  }
+  const std::vector<PointPrimitive> labels = classifyPrimitives(box);
+  ASSERT_EQ(labels.size(), box.size());
+  int face_points = 0, face_planes = 0, good_normals = 0;
+  for (std::size_t i = 0; i < box.size(); ++i) {
+    const Eigen::Vector3f p = box[i].getVector3fMap();
+    const int on_faces = static_cast<int>((p.cwiseAbs().array() > 0.999f).count());
+    const bool interior = (p.cwiseAbs().array() < 0.8f).count() == 2;
+    if (on_faces == 1 && interior) {
+      ++face_points;
+      if (labels[i].type == PrimitiveType::kPlane) {
+        ++face_planes;
+        Eigen::Index axis = 0;
+        p.cwiseAbs().maxCoeff(&axis);
+        good_normals +=
+            std::abs(labels[i].direction.dot(Eigen::Vector3f::Unit(axis))) > 0.999f ? 1 : 0;
+      }
+    }
+  }
+  EXPECT_GT(face_points, 1000);
+  EXPECT_EQ(face_planes, face_points);
+  EXPECT_EQ(good_normals, face_planes);
+  // A corner's neighbourhood spans three faces: neither a plane nor a line.
+  int corners = 0;
+  for (std::size_t i = 0; i < box.size(); ++i) {
+    if ((box[i].getVector3fMap().cwiseAbs().array() > 0.999f).all()) {
+      ++corners;
+      EXPECT_EQ(labels[i].type, PrimitiveType::kPoint);
+    }
+  }
+  EXPECT_EQ(corners, 8);
+  // Lines need a thin structure: a sampled segment.
+  pcl::PointCloud<pcl::PointXYZ> segment;
+  for (int i = 0; i < 100; ++i) {
+    const float s = 0.01f * static_cast<float>(i);
+    segment.emplace_back(s, 2.0f * s, -s);
+  }
+  const std::vector<PointPrimitive> segment_labels = classifyPrimitives(segment);
+  const Eigen::Vector3f direction = Eigen::Vector3f(1.0f, 2.0f, -1.0f).normalized();
+  for (std::size_t i = 0; i < segment.size(); ++i) {
+    EXPECT_EQ(segment_labels[i].type, PrimitiveType::kLine);
+    EXPECT_GT(std::abs(segment_labels[i].direction.dot(direction)), 0.999f);
+  }
+}
+
+}  // namespace
+}  // namespace certreg
