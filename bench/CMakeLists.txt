@@ -22,3 +22,13 @@ if(SDPA_INCLUDE_DIR AND SDPA_LIBRARY AND SDPA_MUMPS_LIBRARY AND SDPA_MUMPS_COMMO
 else()
   message(STATUS "certreg_bench: SDPA not found, its benchmark is skipped")
 endif()
+
+# The PCL peers: one registration step and whole ICP runs against PCL's own estimators.
+if(CERTREG_BUILD_PCL)
+  find_package(PCL 1.10 REQUIRED COMPONENTS features)
+  add_executable(certreg_pcl_bench pcl_bench.cpp)
+  target_link_libraries(certreg_pcl_bench PRIVATE certreg::pcl pcl_features benchmark::benchmark
+    certreg_warnings)
+  # GCC 12 reports false array-bounds positives in Eigen's SSE loads inside PCL's SVD estimator.
+  target_compile_options(certreg_pcl_bench PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>)
+endif()

@@ -6,3 +6,10 @@ bash scripts/install_deps.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DCERTREG_BUILD_TESTS=ON -DCERTREG_BUILD_APPS=ON
 cmake --build build
 ctest --test-dir build --output-on-failure --no-tests=error -j2
+# The installed package: find_package(certreg) from a separate project, built and run.
+cmake --install build --prefix build/install > /dev/null
+cmake -S examples -B build/examples -G Ninja -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_PREFIX_PATH="$PWD/build/install"
+cmake --build build/examples
+build/examples/solve_example
+build/examples/icp_example
