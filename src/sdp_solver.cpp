@@ -149,8 +149,9 @@ struct Iterates {
     return smallest >= -fraction ? 1.0 : -fraction / smallest;
   }
 
-  // A lower bound within 1e-5 (relative) of lambda_min(A), or `floor` when lambda_min >= floor,
+  // A lower bound within 1e-3 (relative) of lambda_min(A), or `floor` when lambda_min >= floor,
   // from a Householder tridiagonalisation and bisection on the Sturm count; A is overwritten.
+  // The step length needs no more accuracy: it is 0.1% short at worst.
   double smallestEigenvalueLowerBound(Matrix& A, double floor) {
     const int n = static_cast<int>(A.rows());
     for (int k = 0; k + 2 < n; ++k) {
@@ -197,7 +198,7 @@ struct Iterates {
     if (countBelow(floor) == 0) return floor;
     double high = std::min(upper, floor);
     lower -= 1e-12 * std::max(high - lower, std::numeric_limits<double>::min());
-    while (high - lower > 1e-5 * std::max(std::abs(lower), std::numeric_limits<double>::min())) {
+    while (high - lower > 1e-3 * std::max(std::abs(lower), std::numeric_limits<double>::min())) {
       const double middle = 0.5 * (lower + high);
       if (countBelow(middle) >= 1) {
         high = middle;
