@@ -5,6 +5,8 @@ project(certreg VERSION 0.1.0 LANGUAGES C CXX)
 option(CERTREG_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CERTREG_BUILD_APPS "Build the certreg command line tool" ON)
 option(CERTREG_BUILD_PCL "Build certreg::pcl, the PCL adapter, and certreg icp (needs PCL)" ON)
+option(CERTREG_SANITIZE "Build our targets with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(CERTREG_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
 option(CERTREG_BUILD_BENCHMARKS "Build certreg_bench (Google Benchmark; SDPA peer when found)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -19,6 +21,19 @@ add_library(certreg_warnings INTERFACE)
 target_compile_options(certreg_warnings INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion>)
 
+# Sanitizers, when asked for, on our own targets (they reach them through certreg_warnings).
+add_library(certreg_sanitizers INTERFACE)
+if(CERTREG_SANITIZE)
+  target_compile_options(certreg_sanitizers INTERFACE -fsanitize=address,undefined
+    -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  target_link_options(certreg_sanitizers INTERFACE -fsanitize=address,undefined)
+endif()
+if(CERTREG_BUILD_FUZZERS)
+  # Coverage feedback for libFuzzer in the library too.
+  target_compile_options(certreg_sanitizers INTERFACE -fsanitize=fuzzer-no-link)
+endif()
+target_link_libraries(certreg_warnings INTERFACE certreg_sanitizers)
+
 add_library(certreg
   src/correspondence.cpp
   src/quadratic_form.cpp
@@ -28,7 +43,8 @@ add_library(certreg
   src/registration.cpp
   src/correspondence_file.cpp
   src/synthetic.cpp
-  src/scene.cpp)
+  src/scene.cpp
+  src/verify.cpp)
 add_library(certreg::certreg ALIAS certreg)
 target_compile_features(certreg PUBLIC cxx_std_17)
 target_include_directories(certreg PUBLIC
@@ -51,6 +67,10 @@ if(CERTREG_BUILD_PCL)
   set_target_properties(certreg_pcl PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME pcl)
 endif()
 
+if(CERTREG_BUILD_APPS OR CERTREG_BUILD_TESTS)
+  add_subdirectory(check)
+endif()
+
 if(CERTREG_BUILD_APPS)
   add_subdirectory(apps)
 endif()
@@ -62,6 +82,10 @@ endif()
 
 if(CERTREG_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+
+if(CERTREG_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 
 include(CMakePackageConfigHelpers)

@@ -2,14 +2,16 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 
-# The experiment runner behind `certreg eval`, a library so that the tests can check it.
-add_library(certreg_evaluation STATIC certreg/evaluation.cpp)
+# The experiment runner behind `certreg eval` and `certreg soak`, a library so that the tests
+# can check it.
+add_library(certreg_evaluation STATIC certreg/evaluation.cpp certreg/soak.cpp)
 target_include_directories(certreg_evaluation PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/certreg)
-target_link_libraries(certreg_evaluation PUBLIC certreg::certreg Threads::Threads
+target_link_libraries(certreg_evaluation PUBLIC certreg::certreg certreg_oracle Threads::Threads
   PRIVATE certreg_warnings)
 
 add_executable(certreg_app certreg/main.cpp certreg/solve_command.cpp
-  certreg/generate_command.cpp certreg/eval_command.cpp certreg/certificate_json.cpp)
+  certreg/generate_command.cpp certreg/eval_command.cpp certreg/soak_command.cpp
+  certreg/certificate_json.cpp)
 set_target_properties(certreg_app PROPERTIES OUTPUT_NAME certreg)
 target_link_libraries(certreg_app PRIVATE certreg::certreg certreg_evaluation CLI11::CLI11
   nlohmann_json::nlohmann_json certreg_warnings)

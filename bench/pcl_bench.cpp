@@ -13,6 +13,7 @@
 #include <map>
 #include <random>
 
+#include "certreg/pcl/primitives.hpp"
 #include "certreg/pcl/transformation_estimation_certified.hpp"
 #include "certreg/scene.hpp"
 
@@ -208,6 +209,83 @@ void BM_Icp_PclPointToPlaneLLS(benchmark::State& state) {
 
 BENCHMARK(BM_Icp_CertifiedPointToPlane)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_Icp_PclPointToPlaneLLS)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// Basin of convergence: the demo scene (certreg scene --spacing 0.35), ICP from the true pose
+// rotated by `angle` degrees about a random axis, 20 axes per angle; a success ends within
+// 0.5 degrees and 10 cm of the truth. Counters: success rate per metric.
+void BM_InitialRotationSweep(benchmark::State& state) {
+  std::mt19937_64 rng(1);
+  certreg::SceneSettings settings;
+  settings.spacing = 0.35;
+  const std::vector<certreg::ScenePoint> scene = certreg::makeBuildingScene(settings, rng);
+  Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+  truth.linear() =
+      Eigen::AngleAxisd(10.0 * M_PI / 180.0, Eigen::Vector3d(0.2, -0.3, 1.0).normalized())
+          .toRotationMatrix();
+  truth.translation() = Eigen::Vector3d(1.5, -0.8, 0.3);
+  const certreg::ScanPair pair =
+      certreg::makeScanPair(scene, {-1.0, 0.0, 0.0}, {1.0, 0.0, 0.0}, 11.0, truth);
+  auto source = std::make_shared<Cloud>();
+  auto target = std::make_shared<Cloud>();
+  for (const auto& s : pair.source) {
+    Point point;
+    point.getVector3fMap() = s.position.cast<float>();
+    source->push_back(point);
+  }
+  for (const auto& t : pair.target) {
+    Point point;
+    point.getVector3fMap() = t.position.cast<float>();
+    target->push_back(point);
+  }
+  pcl::NormalEstimationOMP<Point, Point> normals;
+  normals.setInputCloud(target);
+  normals.setKSearch(15);
+  normals.compute(*target);
+  certreg::ClassifySettings classify;
+  classify.k_neighbours = 15;
+  const auto primitives = std::make_shared<const std::vector<certreg::PointPrimitive>>(
+      certreg::classifyPrimitives(*target, classify));
+  const double angle = static_cast<double>(state.range(0)) * M_PI / 180.0;
+  constexpr int kTrials = 20;
+  const certreg::Metric metrics[] = {certreg::Metric::kPointToPoint, certreg::Metric::kPointToPlane,
+                                     certreg::Metric::kMixed};
+  int successes[3] = {0, 0, 0};
+  for (auto _ : state) {
+    std::mt19937_64 axes(static_cast<std::uint64_t>(state.range(0)));
+    std::normal_distribution<double> normal;
+    for (int trial = 0; trial < kTrials; ++trial) {
+      const Eigen::Vector3d axis =
+          Eigen::Vector3d(normal(axes), normal(axes), normal(axes)).normalized();
+      const Eigen::Matrix4f guess =
+          (Eigen::Isometry3d(Eigen::AngleAxisd(angle, axis)) * truth).matrix().cast<float>();
+      for (int k = 0; k < 3; ++k) {
+        auto estimator =
+            std::make_shared<certreg::TransformationEstimationCertified<Point, Point>>();
+        estimator->setMetric(metrics[k]);
+        estimator->setTargetPrimitives(primitives);
+        pcl::IterativeClosestPoint<Point, Point> icp;
+        icp.setInputSource(source);
+        icp.setInputTarget(target);
+        icp.setMaximumIterations(60);
+        icp.setMaxCorrespondenceDistance(1.0);
+        icp.setTransformationEpsilon(1e-8);
+        icp.setTransformationEstimation(estimator);
+        Cloud aligned;
+        icp.align(aligned, guess);
+        const Eigen::Matrix4d T = icp.getFinalTransformation().cast<double>();
+        const Eigen::AngleAxisd error(
+            Eigen::Matrix3d(truth.linear().transpose() * T.topLeftCorner<3, 3>()));
+        const double translation_error = (T.topRightCorner<3, 1>() - truth.translation()).norm();
+        if (error.angle() < 0.5 * M_PI / 180.0 && translation_error < 0.1) ++successes[k];
+      }
+    }
+  }
+  state.counters["point_success"] = successes[0] / static_cast<double>(kTrials);
+  state.counters["plane_success"] = successes[1] / static_cast<double>(kTrials);
+  state.counters["mixed_success"] = successes[2] / static_cast<double>(kTrials);
+}
+
+BENCHMARK(BM_InitialRotationSweep)->DenseRange(15, 90, 15)->Iterations(1)->Unit(benchmark::kSecond);
 
 }  // namespace
 

@@ -3,7 +3,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install_deps.sh
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DCERTREG_BUILD_TESTS=ON -DCERTREG_BUILD_APPS=ON
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DCERTREG_BUILD_TESTS=ON -DCERTREG_BUILD_APPS=ON \
+  -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
 cmake --build build
 ctest --test-dir build --output-on-failure --no-tests=error -j2
 # The installed package: find_package(certreg) from a separate project, built and run.

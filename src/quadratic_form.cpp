@@ -4,6 +4,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <cmath>
+#include <limits>
 
 namespace certreg {
 
@@ -174,10 +175,27 @@ MarginalForm marginalizeTranslation(const QuadraticForm& form, double tolerance)
   marginal.translation_observable =
       eigenvalues(2) > 0.0 && eigenvalues(0) > tolerance * eigenvalues(2);
   if (!marginal.translation_observable) return marginal;
-  // Q = M_rr - M_rt M_tt^-1 M_tr (eq. 10), symmetrised against rounding.
-  const Eigen::Matrix<double, 3, 10> solved = marginal.M_tt.llt().solve(marginal.M_tr);
-  marginal.Q = M_rr - marginal.M_tr.transpose() * solved;
-  marginal.Q = (0.5 * (marginal.Q + marginal.Q.transpose())).eval();
+  // Q = M_rr - M_rt M_tt^-1 M_tr (eq. 10), with X = M_tt^-1 M_tr refined once from a long
+  // double residual (so that its error does not grow with cond(M_tt)), symmetrised.
+  const Eigen::LLT<Eigen::Matrix3d> llt(marginal.M_tt);
+  Eigen::Matrix<double, 3, 10> X = llt.solve(marginal.M_tr);
+  const Eigen::Matrix<double, 3, 10> residual =
+      (marginal.M_tr.cast<long double>() -
+       marginal.M_tt.cast<long double>() * X.cast<long double>())
+          .cast<double>();
+  X += llt.solve(residual);
+  const Eigen::Matrix<long double, 10, 10> Q =
+      M_rr.cast<long double>() -
+      marginal.M_tr.cast<long double>().transpose() * X.cast<long double>();
+  marginal.Q = (0.5L * (Q + Q.transpose())).cast<double>();
+  // First order in the entries' rounding: dQ = dM_rr - dM_rt X - X^T dM_tr + X^T dM_tt X, each
+  // dM about eps times its block (4 eps, with the summation). An estimate, not a worst-case
+  // bound: forms with weights spread over 12 orders of magnitude can exceed it
+  // (docs/reliability.md); `certreg soak` checks certificates independently of it.
+  const double norm_X = X.norm();
+  marginal.rounding =
+      4.0 * 4.0 * std::numeric_limits<double>::epsilon() *
+      (M_rr.norm() + 2.0 * marginal.M_tr.norm() * norm_X + marginal.M_tt.norm() * norm_X * norm_X);
   return marginal;
 }
 

@@ -302,7 +302,7 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   }
   if (candidates.empty()) {
     if (const auto R = linearRotation(Q)) candidates.push_back(*R);
-    candidates.push_back(Eigen::Matrix3d::Identity());
+    candidates.emplace_back(Eigen::Matrix3d::Identity());
   }
   double best_cost = std::numeric_limits<double>::infinity();
   for (const Eigen::Matrix3d& candidate : candidates) {
@@ -358,6 +358,8 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
       }
     }
   }
+  // The bound holds for the computed Q; for the exact problem it is lower by Q's rounding.
+  bound.value -= static_cast<long double>(marginal.rounding / scale);
   result.cost = static_cast<double>(cost) * scale;
   // f* <= cost always, so clamping a bound that rounding lifted above the cost keeps it valid.
   result.lower_bound = static_cast<double>(std::min(bound.value, cost)) * scale;

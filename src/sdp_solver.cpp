@@ -75,9 +75,6 @@ struct Iterates {
     for (Eigen::VectorXd* v : {&y, &dy, &rp, &base, &A_S_inv, &rhs, &Av, &best_y}) v->resize(m);
     for (Vector* v : {&diagonal, &off_diagonal, &householder, &work}) v->resize(n);
     schur.resize(m, m);
-    llt_X = Eigen::LLT<Matrix>(n);
-    llt_S = Eigen::LLT<Matrix>(n);
-    llt_H = Eigen::LLT<Eigen::MatrixXd>(m);
   }
 
   void setConstraints(const std::vector<SparseSymmetricMatrix>& A) {

@@ -2,7 +2,6 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_executable(certreg_tests
-  oracle.cpp
   test_quadratic_form.cpp
   test_relaxation.cpp
   test_sdp_solver.cpp
@@ -10,7 +9,8 @@ add_executable(certreg_tests
   test_random_problems.cpp
   test_bad_input.cpp
   test_correspondence_file.cpp)
-target_link_libraries(certreg_tests PRIVATE certreg::certreg GTest::gtest_main certreg_warnings)
+target_link_libraries(certreg_tests PRIVATE certreg::certreg certreg_oracle GTest::gtest_main
+  certreg_warnings)
 target_compile_definitions(certreg_tests PRIVATE
   CERTREG_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   CERTREG_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")

@@ -1,8 +1,10 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -24,7 +26,10 @@ struct CliRun {
 
 // Runs the certreg executable with the given arguments, capturing stdout and stderr.
 CliRun runCli(const std::string& arguments) {
-  const std::string err_path = testing::TempDir() + "certreg_cli_stderr.txt";
+  // One file per process and call: ctest runs tests in parallel processes.
+  static int calls = 0;
+  const std::string err_path = testing::TempDir() + "certreg_cli_stderr_" +
+                               std::to_string(getpid()) + "_" + std::to_string(calls++) + ".txt";
   const std::string command = std::string(CERTREG_CLI) + " " + arguments + " 2>" + err_path;
   FILE* pipe = popen(command.c_str(), "r");
   std::string out;
@@ -39,7 +44,7 @@ CliRun runCli(const std::string& arguments) {
 }
 
 std::string writeTemp(const std::string& name, const std::string& text) {
-  const std::string path = testing::TempDir() + name;
+  std::string path = testing::TempDir() + name;
   std::ofstream(path) << text;
   return path;
 }
@@ -306,6 +311,40 @@ TEST(CliIcp, UnreadableEmptyAndNonFiniteCloudsExitWith2) {
     EXPECT_EQ(run.exit_code, 2) << arguments;
     EXPECT_NE(run.err.find(message), std::string::npos) << arguments << "\n" << run.err;
   }
+}
+
+TEST(CliIcp, ASinglePointAndAnOrganisedCloudWithHolesGetSensibleAnswers) {
+  const std::string header =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nVIEWPOINT 0 0 0 1 0 0 0\n";
+  const std::string one =
+      writeTemp("one.pcd", header + "WIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
+  CliRun run = runCli("icp " + one + " " + one + " --metric point --json");
+  EXPECT_EQ(run.exit_code, 0) << run.err;
+  nlohmann::json result = nlohmann::json::parse(lastLine(run.out));
+  EXPECT_FALSE(result["converged"].get<bool>());  // PCL's ICP needs 3 correspondences
+  EXPECT_EQ(result["transformation"],
+            nlohmann::json::parse("[[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]"));
+  // An organised 20 x 10 grid on a curved surface with a row of holes, registered onto itself.
+  std::string organised = header + "WIDTH 20\nHEIGHT 10\nPOINTS 200\nDATA ascii\n";
+  for (int v = 0; v < 10; ++v) {
+    for (int u = 0; u < 20; ++u) {
+      if (v == 4) {
+        organised += "nan nan nan\n";
+        continue;
+      }
+      const double x = 0.1 * u;
+      const double y = 0.1 * v;
+      organised += std::to_string(x) + " " + std::to_string(y) + " " +
+                   std::to_string(0.2 * std::sin(3 * x) * std::cos(2 * y) + 0.1 * x * x) + "\n";
+    }
+  }
+  const std::string path = writeTemp("organised.pcd", organised);
+  run = runCli("icp " + path + " " + path + " --metric point --json");
+  EXPECT_EQ(run.exit_code, 0) << run.err;
+  result = nlohmann::json::parse(lastLine(run.out));
+  EXPECT_TRUE(result["converged"].get<bool>());
+  EXPECT_EQ(result["final_certificate"]["status"], "certified");
+  EXPECT_NE(run.out.find("180 points"), std::string::npos) << run.out;
 }
 
 TEST(CliIcp, SceneWritesTwoScansAndTheirPose) {

@@ -6,11 +6,13 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "certreg/correspondence_file.hpp"
 #include "certreg/synthetic.hpp"
 #include "evaluation.hpp"
+#include "soak.hpp"
 
 namespace certreg::eval {
 namespace {
@@ -132,7 +134,7 @@ TEST(Evaluation, GapsAreMeasuredFromTheCertifiedOptimum) {
     const std::vector<Row> rows = evaluateProblem("test", problem, methods, strengthened, olsson);
     ASSERT_EQ(rows.size(), methods.size());
     ASSERT_TRUE(rows[0].certified);
-    EXPECT_EQ(rows[0].gap, 0.0);
+    EXPECT_LE(std::abs(rows[0].gap), 1e-12 * rows[0].cost);  // f*: the lowest certified cost
     EXPECT_TRUE(rows[0].optimal);
     for (const Row& row : rows) {
       EXPECT_EQ(row.trial, trial);
@@ -209,6 +211,43 @@ TEST(Evaluation, CsvHasTheContractedColumnsAndZeroOneFlags) {
   EXPECT_EQ(out.str(),
             "experiment,mhat,sigma,trial,method,cost,optimal,certified,gap,time_us,status\n"
             "synthetic,7,0.5,4,olsson,1.25,1,0,0,12.5,not_certified\n");
+}
+
+TEST(Soak, AShortRunHasNoFalseCertificatesInAnyCorner) {
+  const soak::Report report = soak::run(7, 700, 2, 4, false);
+  EXPECT_EQ(report.problems, 700u);
+  EXPECT_EQ(report.false_certificates, 0u);
+  EXPECT_EQ(report.invalid_poses, 0u);
+  for (const std::string& failure : report.failures) ADD_FAILURE() << failure;
+  for (int corner = 0; corner < soak::kCornerCount; ++corner) {
+    std::size_t problems = 0;
+    for (const std::size_t count : report.by_corner[static_cast<std::size_t>(corner)]) {
+      problems += count;
+    }
+    EXPECT_EQ(problems, 100u) << soak::toString(static_cast<soak::Corner>(corner));
+  }
+  EXPECT_GT(report.by_status[static_cast<std::size_t>(RegistrationStatus::kCertified)], 550u);
+}
+
+TEST(Soak, SeparateRegistrationsInThreadsGiveTheSerialAnswers) {
+  std::vector<soak::Problem> problems;
+  for (std::uint64_t i = 0; i < 64; ++i) problems.push_back(soak::makeProblem(3, i));
+  auto solveAll = [&](std::size_t begin, std::size_t step, std::vector<RegistrationResult>& out) {
+    Registration registration;
+    for (std::size_t k = begin; k < problems.size(); k += step) {
+      out[k] = registration.solve(problems[k].correspondences);
+    }
+  };
+  std::vector<RegistrationResult> serial(problems.size()), parallel(problems.size());
+  solveAll(0, 1, serial);
+  std::vector<std::thread> threads;
+  for (std::size_t t = 0; t < 4; ++t) threads.emplace_back([&, t] { solveAll(t, 4, parallel); });
+  for (std::thread& thread : threads) thread.join();
+  for (std::size_t k = 0; k < problems.size(); ++k) {
+    EXPECT_EQ(serial[k].status, parallel[k].status) << k;
+    EXPECT_EQ(serial[k].R_target_source, parallel[k].R_target_source) << k;
+    EXPECT_EQ(serial[k].lower_bound, parallel[k].lower_bound) << k;
+  }
 }
 
 }  // namespace

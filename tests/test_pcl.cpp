@@ -422,5 +422,41 @@ TEST(PclPrimitives, PlanesEdgesAndCornersOfABoxAreLabelled) {
   }
 }
 
+TEST(PclEstimator, ASinglePointIsTooFewAndGivesTheIdentity) {
+  const pcl::PointCloud<pcl::PointXYZ> one(1, 1, pcl::PointXYZ(1.0f, 2.0f, 3.0f));
+  XyzEstimator estimator;
+  Eigen::Matrix4d T = Eigen::Matrix4d::Constant(7.0);
+  estimator.estimateRigidTransformation(one, one, T);
+  EXPECT_EQ(T, Eigen::Matrix4d::Identity());
+  EXPECT_EQ(estimator.lastCertificate().message(),
+            "too few correspondences: m_hat = 3 points + 2 lines + planes = 3, at least 7 needed");
+}
+
+TEST(PclEstimator, OrganisedCloudWithHolesIsRegisteredFromItsFinitePoints) {
+  // A 40 x 30 organised depth image of a smooth surface with a band of invalid pixels.
+  pcl::PointCloud<pcl::PointXYZ> source(40, 30);
+  for (std::uint32_t v = 0; v < 30; ++v) {
+    for (std::uint32_t u = 0; u < 40; ++u) {
+      const float x = 0.05f * static_cast<float>(u);
+      const float y = 0.05f * static_cast<float>(v);
+      source(u, v) = pcl::PointXYZ(x, y, 1.0f + 0.3f * std::sin(3.0f * x) * std::cos(2.0f * y));
+    }
+  }
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (std::uint32_t u = 10; u < 20; ++u) {
+    for (std::uint32_t v = 0; v < 30; ++v) source(u, v) = pcl::PointXYZ(nan, nan, nan);
+  }
+  source.is_dense = false;
+  const Eigen::Isometry3d truth = pclTestPose();
+  const pcl::PointCloud<pcl::PointXYZ> target = transformed(source, truth);
+  ASSERT_TRUE(target.isOrganized());
+  XyzEstimator estimator;
+  Eigen::Matrix4d T;
+  estimator.estimateRigidTransformation(source, target, T);
+  EXPECT_EQ(estimator.lastSkippedCount(), 300u);
+  EXPECT_TRUE(estimator.lastCertificate().certified());
+  EXPECT_LE(rotationError(T, truth), 1e-6);
+}
+
 }  // namespace
 }  // namespace certreg

@@ -36,7 +36,7 @@ TEST(QuadraticForm, ReproducesSummedSquaredDistances) {
     for (int pose = 0; pose < 5; ++pose) {
       const Eigen::Matrix3d R = randomRotation(rng);
       const Eigen::Vector3d t = 10.0 * Eigen::Vector3d::Random();
-      const double direct = test::directCost(correspondences, R, t);
+      const double direct = oracle::directCost(correspondences, R, t);
       EXPECT_NEAR(form.cost(R, t), direct, 1e-11 * direct);
     }
   }
@@ -68,12 +68,12 @@ TEST(Marginalization, OptimalTranslationMinimisesTheCost) {
     const Eigen::Matrix3d R = randomRotation(rng);
     const Eigen::Vector3d t = optimalTranslation(form, marginal, R);
     const Vector10d r = homogeneousRotation(R);
-    const double direct = test::directCost(correspondences, R, t);
+    const double direct = oracle::directCost(correspondences, R, t);
     EXPECT_NEAR(r.dot(marginal.Q * r), direct, 1e-10 * direct);  // eq. 11
     for (int k = 0; k < 3; ++k) {
       const Eigen::Vector3d dt = 1e-3 * Eigen::Vector3d::Unit(k);
-      EXPECT_GT(test::directCost(correspondences, R, t + dt), direct);
-      EXPECT_GT(test::directCost(correspondences, R, t - dt), direct);
+      EXPECT_GT(oracle::directCost(correspondences, R, t + dt), direct);
+      EXPECT_GT(oracle::directCost(correspondences, R, t - dt), direct);
     }
   }
 }
@@ -92,6 +92,7 @@ TEST(Marginalization, CentringMakesQInvariantToAFarShift) {
 
 TEST(Marginalization, ParallelPlanesLeaveTranslationUnobservable) {
   std::vector<Correspondence> correspondences;
+  correspondences.reserve(10);
   for (int i = 0; i < 10; ++i) {
     correspondences.push_back(Correspondence::pointToPlane(
         Eigen::Vector3d::Random(), Eigen::Vector3d::Random(), Eigen::Vector3d::UnitZ()));

@@ -35,20 +35,20 @@ void checkScenario(const Scenario& scenario, int problems, std::uint64_t seed) {
       c.target_point.array() += 0.7 * scenario.shift;
     }
     const RegistrationResult result = registration.solve(problem.correspondences);
-    const std::vector<test::LocalMinimum> minima =
-        test::multiStartLocalSearch(problem.correspondences, 40, rng);
+    const std::vector<oracle::LocalMinimum> minima =
+        oracle::multiStartLocalSearch(problem.correspondences, 40, rng);
     const double oracle = minima.front().cost;
     const double tolerance = 1e-9 * oracle + 1e-12 * (1.0 + scenario.shift * scenario.shift);
     SCOPED_TRACE("m_hat " + std::to_string(scenario.m_hat) + " sigma " +
                  std::to_string(scenario.sigma) + " trial " + std::to_string(trial) + ": " +
                  toString(result.status) + " " + result.message());
     const double direct =
-        test::directCost(problem.correspondences, result.R_target_source, result.t_target_source);
+        oracle::directCost(problem.correspondences, result.R_target_source, result.t_target_source);
     EXPECT_NEAR(direct, result.cost,
                 1e-8 * direct + 1e-10 * (1.0 + scenario.shift * scenario.shift));
     if (result.status == RegistrationStatus::kDegenerate) {
       bool distinct = false;
-      for (const test::LocalMinimum& minimum : minima) {
+      for (const oracle::LocalMinimum& minimum : minima) {
         distinct = distinct || (minimum.cost <= oracle + 1e-6 * (1.0 + oracle) &&
                                 geodesicAngle(minimum.R, result.R_target_source) > 1e-3);
       }

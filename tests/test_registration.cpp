@@ -8,6 +8,7 @@
 #include "certreg/registration.hpp"
 #include "certreg/so3.hpp"
 #include "certreg/synthetic.hpp"
+#include "certreg/verify.hpp"
 #include "oracle.hpp"
 
 namespace certreg {
@@ -43,7 +44,7 @@ TEST(Registration, PoseIsAValidRotationAndTheCostIsRecomputable) {
       0.0, 1e-14);
   EXPECT_NEAR(result.R_target_source.determinant(), 1.0, 1e-14);
   const double direct =
-      test::directCost(problem.correspondences, result.R_target_source, result.t_target_source);
+      oracle::directCost(problem.correspondences, result.R_target_source, result.t_target_source);
   EXPECT_NEAR(result.cost, direct, 1e-10 * direct);
   EXPECT_LE(result.lower_bound, result.cost);
   EXPECT_LE(result.relative_gap, 1e-9);
@@ -114,13 +115,14 @@ TEST(Registration, CollinearPointsAreDegenerate) {
   EXPECT_EQ(result.status, RegistrationStatus::kDegenerate);
   EXPECT_EQ(result.message(), "rotation not unique: second eigenvalue of Z is about zero");
   // The pose returned is still optimal: zero cost.
-  EXPECT_NEAR(test::directCost(correspondences, result.R_target_source, result.t_target_source),
+  EXPECT_NEAR(oracle::directCost(correspondences, result.R_target_source, result.t_target_source),
               0.0, 1e-12);
 }
 
 TEST(Registration, ParallelPlanesAreDegenerate) {
   std::mt19937_64 rng(15);
   std::vector<Correspondence> correspondences;
+  correspondences.reserve(12);
   for (int i = 0; i < 12; ++i) {
     correspondences.push_back(Correspondence::pointToPlane(
         Eigen::Vector3d::Random(), Eigen::Vector3d::Random(), Eigen::Vector3d(0, 0, 2)));
@@ -208,6 +210,28 @@ TEST(Registration, LooseRelaxationTakesACheaperDistinctRotationInsteadOfCallingI
     if (searched.cost < rounded.cost * (1.0 - 1e-6)) ++improved;
   }
   EXPECT_GT(improved, 0);
+}
+
+TEST(Registration, CertificatesPassTheIndependentCheckAndATamperedOneFails) {
+  std::mt19937_64 rng(31);
+  for (int trial = 0; trial < 40; ++trial) {
+    SyntheticSettings synthetic;
+    synthetic.mix = randomMix(7 + trial % 10, rng);
+    synthetic.sigma = trial % 2 ? 0.5 : 0.0;
+    const SyntheticProblem problem = generateProblem(synthetic, rng);
+    const RegistrationResult result = solve(problem.correspondences);
+    if (!result.certified()) continue;
+    const CertificateCheck check = checkCertificate(problem.correspondences, result);
+    EXPECT_TRUE(check.pose_valid);
+    EXPECT_TRUE(check.bound_holds) << static_cast<double>(check.direct_cost - result.lower_bound);
+    EXPECT_NEAR(static_cast<double>(check.direct_cost), result.cost, 1e-9 * result.cost + 1e-12);
+    if (synthetic.sigma > 0.0) {
+      // A pose moved by a milliradian costs more than the bound allows.
+      RegistrationResult moved = result;
+      moved.R_target_source = expSO3(Eigen::Vector3d(1e-3, 0.0, 0.0)) * result.R_target_source;
+      EXPECT_FALSE(checkCertificate(problem.correspondences, moved).bound_holds);
+    }
+  }
 }
 
 }  // namespace

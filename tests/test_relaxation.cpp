@@ -90,7 +90,7 @@ TEST(Relaxation, StrengthenedSetHasRank21WithTheDroppedRowConstraint) {
       }));
     }
   }
-  all.push_back(Eigen::VectorXd::Unit(100, 99).reshaped(10, 10));  // y^2 = 1
+  all.emplace_back(Eigen::VectorXd::Unit(100, 99).reshaped(10, 10));  // y^2 = 1
   ASSERT_EQ(all.size(), 22u);
   EXPECT_EQ(rank(all), 21);
 

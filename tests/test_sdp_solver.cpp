@@ -47,6 +47,7 @@ SdpProblem maxCut(int n, const std::vector<std::pair<int, int>>& edges) {
 
 std::vector<std::pair<int, int>> cycle(int n) {
   std::vector<std::pair<int, int>> edges;
+  edges.reserve(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) edges.emplace_back(i, (i + 1) % n);
   return edges;
 }

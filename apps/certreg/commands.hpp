@@ -14,6 +14,7 @@ struct Command {
 Command addSolveCommand(CLI::App& app);
 Command addGenerateCommand(CLI::App& app);
 Command addEvalCommand(CLI::App& app);
+Command addSoakCommand(CLI::App& app);
 #ifdef CERTREG_HAVE_PCL
 Command addIcpCommand(CLI::App& app);
 Command addSceneCommand(CLI::App& app);

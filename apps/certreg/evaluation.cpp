@@ -202,6 +202,7 @@ std::vector<Row> runJobs(std::size_t count, int threads,
   std::atomic<std::size_t> done{0};
   std::vector<std::thread> workers;
   const int worker_count = std::max(1, threads);
+  workers.reserve(static_cast<std::size_t>(worker_count));
   for (int worker = 0; worker < worker_count; ++worker) {
     workers.emplace_back([&, worker] {
       for (std::size_t index = next++; index < count; index = next++) {

@@ -36,6 +36,7 @@ struct IcpOptions {
   double epsilon = 1e-8;
   int normal_k = 20;
   double normal_radius = 0.0;
+  ClassifySettings classify;
   std::string init;
   std::string truth;
   std::string output;
@@ -106,7 +107,7 @@ int runIcp(const IcpOptions& options) {
   auto estimator = std::make_shared<Estimator>();
   estimator->setMetric(metric);
   if (metric == Metric::kMixed) {
-    ClassifySettings classify;
+    ClassifySettings classify = options.classify;
     classify.k_neighbours = options.normal_k;
     classify.radius = options.normal_radius;
     const auto labels = std::make_shared<const std::vector<PointPrimitive>>(
@@ -226,6 +227,16 @@ Command addIcpCommand(CLI::App& app) {
                    "Radius for normals and primitives instead of --normal-k")
       ->check(CLI::PositiveNumber)
       ->excludes(k);
+  command
+      ->add_option("--plane-ratio", options->classify.plane_ratio,
+                   "Mixed metric: a plane where l0 / l1 is below this (covariance eigenvalues)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  command
+      ->add_option("--line-ratio", options->classify.line_ratio,
+                   "Mixed metric: a line where l1 / l2 is below this")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   command->add_option("--init", options->init, "Initial 4x4 T_target_source (text, row-major)");
   command->add_option("--truth", options->truth, "Known 4x4 T_target_source, to report the error");
   command->add_option("--output", options->output, "Write the source moved onto the target (PCD)");

@@ -1,14 +1,18 @@
 #include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
 #include <vector>
 
 #include "commands.hpp"
 
-int main(int argc, char** argv) {
+namespace {
+
+int run(int argc, char** argv) {
   CLI::App app{"certreg: certified globally optimal 3D registration"};
   app.require_subcommand(1);
-  std::vector<certreg::app::Command> commands = {certreg::app::addSolveCommand(app),
-                                                 certreg::app::addGenerateCommand(app),
-                                                 certreg::app::addEvalCommand(app)};
+  std::vector<certreg::app::Command> commands = {
+      certreg::app::addSolveCommand(app), certreg::app::addGenerateCommand(app),
+      certreg::app::addEvalCommand(app), certreg::app::addSoakCommand(app)};
 #ifdef CERTREG_HAVE_PCL
   commands.push_back(certreg::app::addIcpCommand(app));
   commands.push_back(certreg::app::addSceneCommand(app));
@@ -20,6 +24,19 @@ int main(int argc, char** argv) {
   }
   for (const certreg::app::Command& command : commands) {
     if (command.subcommand->parsed()) return command.run();
+  }
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "certreg: %s\n", error.what());
+  } catch (...) {
+    std::fprintf(stderr, "certreg: unknown error\n");
   }
   return 2;
 }

@@ -9,3 +9,4 @@
 #include "certreg/sdp_solver.hpp"
 #include "certreg/so3.hpp"
 #include "certreg/synthetic.hpp"
+#include "certreg/verify.hpp"

@@ -78,6 +78,11 @@ struct MarginalForm {
   Eigen::Matrix3d M_tt = Eigen::Matrix3d::Zero();
   Eigen::Matrix<double, 3, 10> M_tr = Eigen::Matrix<double, 3, 10>::Zero();
   bool translation_observable = false;  // M_tt well conditioned; Q is valid only then
+  /// First-order allowance for rounding: M is accumulated in double and Q is its Schur
+  /// complement, so r~^T Q r~ may differ from the exact marginal cost by about
+  /// 4 eps (||M_rr|| + 2 ||M_tr|| ||X|| + ||M_tt|| ||X||^2) |r~|^2 with X = M_tt^-1 M_tr
+  /// (Frobenius norms, |r~|^2 = 4 on rotations). A certificate subtracts it from its bound.
+  double rounding = 0.0;
 };
 
 /// Schur complement of M_tt in M. The translation is observable when

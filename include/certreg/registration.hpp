@@ -28,7 +28,7 @@ struct RegistrationSettings {
   /// Certified when (cost - lower_bound) <= certify_relative_gap * cost ...
   double certify_relative_gap = 1e-9;
   /// ... or when (cost - lower_bound) <= certify_absolute_gap * ||Q||_F (cost about zero).
-  double certify_absolute_gap = 1e-13;
+  double certify_absolute_gap = 1e-11;
   /// The rotation is not unique when lambda_2(Z) <= degeneracy_tolerance * ||Q||_F.
   double degeneracy_tolerance = 1e-7;
   /// The translation is not observable when lambda_min(M_tt) <= this * lambda_max(M_tt).

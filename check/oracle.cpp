@@ -9,7 +9,7 @@
 #include "certreg/so3.hpp"
 #include "certreg/synthetic.hpp"
 
-namespace certreg::test {
+namespace certreg::oracle {
 
 namespace {
 
@@ -37,6 +37,7 @@ double directCost(const std::vector<Correspondence>& correspondences, const Eige
 std::vector<LocalMinimum> multiStartLocalSearch(const std::vector<Correspondence>& correspondences,
                                                 int starts, std::mt19937_64& rng) {
   std::vector<Eigen::MatrixXd> roots;
+  roots.reserve(correspondences.size());
   for (const Correspondence& c : correspondences) roots.push_back(metricRoot(c));
   auto bestTranslation = [&](const Eigen::Matrix3d& R) {
     Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
@@ -93,4 +94,4 @@ std::vector<LocalMinimum> multiStartLocalSearch(const std::vector<Correspondence
   return minima;
 }
 
-}  // namespace certreg::test
+}  // namespace certreg::oracle

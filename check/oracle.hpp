@@ -6,7 +6,7 @@
 
 #include "certreg/correspondence.hpp"
 
-namespace certreg::test {
+namespace certreg::oracle {
 
 /// A local minimum found by the oracle.
 struct LocalMinimum {
@@ -25,4 +25,4 @@ std::vector<LocalMinimum> multiStartLocalSearch(const std::vector<Correspondence
 double directCost(const std::vector<Correspondence>& correspondences, const Eigen::Matrix3d& R,
                   const Eigen::Vector3d& t);
 
-}  // namespace certreg::test
+}  // namespace certreg::oracle
