@@ -131,29 +131,39 @@ struct IcpProblem {
   Eigen::Matrix4f guess;
 };
 
+// The scene's points as a PCL cloud (normals left for PCL to estimate, as from a scanner).
+Cloud::Ptr cloudOf(const std::vector<certreg::ScenePoint>& points) {
+  auto cloud = std::make_shared<Cloud>();
+  cloud->reserve(points.size());
+  for (const certreg::ScenePoint& scene_point : points) {
+    Point point;
+    point.getVector3fMap() = scene_point.position.cast<float>();
+    cloud->push_back(point);
+  }
+  return cloud;
+}
+
+// Two scans of the building scene (seed 1) sampled every `spacing`, the source moved by the
+// demo's pose with a rotation of `radians` (as `certreg scene`).
+certreg::ScanPair demoScans(double spacing, double radians, Eigen::Isometry3d& truth) {
+  std::mt19937_64 rng(1);
+  certreg::SceneSettings settings;
+  settings.spacing = spacing;
+  const std::vector<certreg::ScenePoint> scene = certreg::makeBuildingScene(settings, rng);
+  truth = Eigen::Isometry3d::Identity();
+  truth.linear() =
+      Eigen::AngleAxisd(radians, Eigen::Vector3d(0.2, -0.3, 1.0).normalized()).toRotationMatrix();
+  truth.translation() = Eigen::Vector3d(1.5, -0.8, 0.3);
+  return certreg::makeScanPair(scene, {-1.0, 0.0, 0.0}, {1.0, 0.0, 0.0}, 11.0, truth);
+}
+
 const IcpProblem& icpProblem() {
   static IcpProblem problem = [] {
     IcpProblem p;
-    std::mt19937_64 rng(1);
-    certreg::SceneSettings settings;
-    settings.spacing = 0.06;
-    const std::vector<certreg::ScenePoint> scene = certreg::makeBuildingScene(settings, rng);
-    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.linear() =
-        Eigen::AngleAxisd(0.17, Eigen::Vector3d(0.2, -0.3, 1.0).normalized()).toRotationMatrix();
-    T.translation() = Eigen::Vector3d(1.5, -0.8, 0.3);
-    const certreg::ScanPair pair =
-        certreg::makeScanPair(scene, {-1.0, 0.0, 0.0}, {1.0, 0.0, 0.0}, 11.0, T);
-    for (const auto& s : pair.source) {
-      Point point;
-      point.getVector3fMap() = s.position.cast<float>();
-      p.source->push_back(point);
-    }
-    for (const auto& t : pair.target) {
-      Point point;
-      point.getVector3fMap() = t.position.cast<float>();
-      p.target->push_back(point);
-    }
+    Eigen::Isometry3d T;
+    const certreg::ScanPair pair = demoScans(0.06, 0.17, T);
+    p.source = cloudOf(pair.source);
+    p.target = cloudOf(pair.target);
     pcl::NormalEstimationOMP<Point, Point> normals;
     normals.setInputCloud(p.target);
     normals.setKSearch(20);
@@ -214,29 +224,10 @@ BENCHMARK(BM_Icp_PclPointToPlaneLLS)->Unit(benchmark::kMillisecond)->Iterations(
 // rotated by `angle` degrees about a random axis, 20 axes per angle; a success ends within
 // 0.5 degrees and 10 cm of the truth. Counters: success rate per metric.
 void BM_InitialRotationSweep(benchmark::State& state) {
-  std::mt19937_64 rng(1);
-  certreg::SceneSettings settings;
-  settings.spacing = 0.35;
-  const std::vector<certreg::ScenePoint> scene = certreg::makeBuildingScene(settings, rng);
-  Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
-  truth.linear() =
-      Eigen::AngleAxisd(10.0 * M_PI / 180.0, Eigen::Vector3d(0.2, -0.3, 1.0).normalized())
-          .toRotationMatrix();
-  truth.translation() = Eigen::Vector3d(1.5, -0.8, 0.3);
-  const certreg::ScanPair pair =
-      certreg::makeScanPair(scene, {-1.0, 0.0, 0.0}, {1.0, 0.0, 0.0}, 11.0, truth);
-  auto source = std::make_shared<Cloud>();
-  auto target = std::make_shared<Cloud>();
-  for (const auto& s : pair.source) {
-    Point point;
-    point.getVector3fMap() = s.position.cast<float>();
-    source->push_back(point);
-  }
-  for (const auto& t : pair.target) {
-    Point point;
-    point.getVector3fMap() = t.position.cast<float>();
-    target->push_back(point);
-  }
+  Eigen::Isometry3d truth;
+  const certreg::ScanPair pair = demoScans(0.35, 10.0 * M_PI / 180.0, truth);
+  const Cloud::Ptr source = cloudOf(pair.source);
+  const Cloud::Ptr target = cloudOf(pair.target);
   pcl::NormalEstimationOMP<Point, Point> normals;
   normals.setInputCloud(target);
   normals.setKSearch(15);
