@@ -27,33 +27,44 @@ QuadraticFormAccumulator::QuadraticFormAccumulator(const Eigen::Vector3d& source
                                                    const Eigen::Vector3d& target_centroid)
     : source_centroid_(source_centroid), target_centroid_(target_centroid) {}
 
-void QuadraticFormAccumulator::addRankOne(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
-                                          const Eigen::Vector3d& c, double sqrt_weight) {
-  // One row of N_i premultiplied by c^T: c^T (R x + t - y) = u^T tau~ (eqs. 6 and 8).
-  const Eigen::Vector3d wc = sqrt_weight * c;
-  auto u = batch_.col(batch_size_);
-  u.segment<3>(0) = x(0) * wc;
-  u.segment<3>(3) = x(1) * wc;
-  u.segment<3>(6) = x(2) * wc;
-  u.segment<3>(9) = wc;
-  u(12) = -wc.dot(y);
-  if (++batch_size_ == kBatch) flush();
+namespace {
+
+// The upper triangle of w x~ x~^T, x~ = [x; 1], in the order kUpper4 indexes it.
+Vector10d upperProducts(const Eigen::Vector3d& x, double weight) {
+  const Eigen::Vector3d wx = weight * x;
+  Vector10d p;
+  p << wx(0) * x(0), wx(0) * x(1), wx(0) * x(2), wx(0), wx(1) * x(1), wx(1) * x(2), wx(1),
+      wx(2) * x(2), wx(2), weight;
+  return p;
 }
 
-void QuadraticFormAccumulator::flush() {
-  if (batch_size_ == 0) return;
-  rank_one_sum_.selfadjointView<Eigen::Lower>().rankUpdate(batch_.leftCols(batch_size_));
-  batch_size_ = 0;
+constexpr int kUpper4[4][4] = {{0, 1, 2, 3}, {1, 4, 5, 6}, {2, 5, 7, 8}, {3, 6, 8, 9}};
+constexpr int kUpper3[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};  // of c c^T
+constexpr int kIdentityUpper3[6] = {1, 0, 0, 1, 0, 1};            // I3 in that order
+
+}  // namespace
+
+void QuadraticFormAccumulator::addRankOne(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
+                                          const Eigen::Vector3d& c, double weight) {
+  Eigen::Matrix<double, 6, 1> cc;
+  cc << c(0) * c(0), c(0) * c(1), c(0) * c(2), c(1) * c(1), c(1) * c(2), c(2) * c(2);
+  const double w_distance = weight * c.dot(y);
+  Eigen::Vector4d offset;
+  offset << w_distance * x, w_distance;
+  rank_one_moments_.noalias() += upperProducts(x, weight) * cc.transpose();
+  offsets_.noalias() += offset * c.transpose();
+  offset_square_ += w_distance * c.dot(y);
 }
 
 void QuadraticFormAccumulator::addPointToPoint(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
                                                double weight) {
-  Eigen::Vector4d a;
-  a << x - source_centroid_, 1.0;
+  const Eigen::Vector3d xc = x - source_centroid_;
   const Eigen::Vector3d yc = y - target_centroid_;
-  point_xx_.noalias() += weight * a * a.transpose();
-  point_xy_.noalias() += weight * a * yc.transpose();
-  point_yy_ += weight * yc.squaredNorm();
+  Eigen::Vector4d wx;
+  wx << weight * xc, weight;
+  point_moments_ += upperProducts(xc, weight);
+  offsets_.noalias() += wx * yc.transpose();
+  offset_square_ += weight * yc.squaredNorm();
   effective_count_ += weight > 0.0 ? 3 : 0;
 }
 
@@ -63,17 +74,16 @@ void QuadraticFormAccumulator::addPointToLine(const Eigen::Vector3d& x, const Ei
   // I - d d^T = e1 e1^T + e2 e2^T for an orthonormal basis {e1, e2} of the plane normal to d.
   const Eigen::Vector3d e1 = unit_direction.unitOrthogonal();
   const Eigen::Vector3d e2 = unit_direction.cross(e1);
-  const double sqrt_weight = std::sqrt(weight);
   const Eigen::Vector3d xc = x - source_centroid_;
   const Eigen::Vector3d yc = y - target_centroid_;
-  addRankOne(xc, yc, e1, sqrt_weight);
-  addRankOne(xc, yc, e2, sqrt_weight);
+  addRankOne(xc, yc, e1, weight);
+  addRankOne(xc, yc, e2, weight);
   effective_count_ += weight > 0.0 ? 2 : 0;
 }
 
 void QuadraticFormAccumulator::addPointToPlane(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
                                                const Eigen::Vector3d& unit_normal, double weight) {
-  addRankOne(x - source_centroid_, y - target_centroid_, unit_normal, std::sqrt(weight));
+  addRankOne(x - source_centroid_, y - target_centroid_, unit_normal, weight);
   effective_count_ += weight > 0.0 ? 1 : 0;
 }
 
@@ -88,7 +98,7 @@ void QuadraticFormAccumulator::addWithInformation(const Eigen::Vector3d& x,
   for (int k = 0; k < 3; ++k) {
     const double lambda = eigen.eigenvalues()(k);
     if (!(lambda > 0.0)) continue;
-    addRankOne(xc, yc, eigen.eigenvectors().col(k), std::sqrt(weight * lambda));
+    addRankOne(xc, yc, eigen.eigenvectors().col(k), weight * lambda);
     effective_count_ += (weight > 0.0 && lambda > 1e-12 * largest) ? 1 : 0;
   }
 }
@@ -111,21 +121,26 @@ void QuadraticFormAccumulator::add(const Correspondence& c) {
   }
 }
 
-QuadraticForm QuadraticFormAccumulator::form() {
-  flush();
+QuadraticForm QuadraticFormAccumulator::form() const {
+  // Entry 3 i + a of tau~ (i < 4, a < 3) multiplies x~_i in component a of R x + t - y.
   QuadraticForm result;
-  result.M = rank_one_sum_.selfadjointView<Eigen::Lower>();
-  // Points: (x~ x~^T) kron I3 in the [vec(R); t] block, -(x~ kron y) in the last column.
-  for (int p = 0; p < 4; ++p) {
-    for (int q = 0; q < 4; ++q) {
-      result.M.block<3, 3>(3 * p, 3 * q).diagonal().array() += point_xx_(p, q);
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) {
+      const int x_pair = kUpper4[i][j];
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) {
+          const int c_pair = kUpper3[a][b];
+          result.M(3 * i + a, 3 * j + b) =
+              rank_one_moments_(x_pair, c_pair) + kIdentityUpper3[c_pair] * point_moments_(x_pair);
+        }
+      }
     }
-    for (int i = 0; i < 3; ++i) {
-      result.M(3 * p + i, 12) -= point_xy_(p, i);
-      result.M(12, 3 * p + i) -= point_xy_(p, i);
+    for (int a = 0; a < 3; ++a) {
+      result.M(3 * i + a, 12) = -offsets_(i, a);
+      result.M(12, 3 * i + a) = -offsets_(i, a);
     }
   }
-  result.M(12, 12) += point_yy_;
+  result.M(12, 12) = offset_square_;
   result.source_centroid = source_centroid_;
   result.target_centroid = target_centroid_;
   result.effective_count = effective_count_;

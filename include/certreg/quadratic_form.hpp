@@ -24,10 +24,13 @@ struct QuadraticForm {
   double cost(const Eigen::Matrix3d& R_target_source, const Eigen::Vector3d& t_target_source) const;
 };
 
-/// Accumulates M term by term, exploiting the rank of each term: a plane adds one rank-1 term, a
-/// line two, an information matrix up to three, and points go through the Kronecker form
-/// (x~ x~^T) kron I3. Rank-1 terms are batched into one symmetric rank-k update.
-/// Inputs must be valid (validateCorrespondence) and are centred on the given centroids.
+/// Accumulates M term by term through moments that the terms share, instead of N^T C N (13x13).
+/// With x~ = [x; 1], a rank-1 term c c^T (a plane, half a line, one eigenpair of an information
+/// matrix) contributes w (x~ x~^T) kron (c c^T) to the [vec(R); t] block: 10 distinct products of
+/// x~ times 6 of c, a 10x6 outer product. A point term contributes w (x~ x~^T) kron I3, the same
+/// 10 products of x~ alone. Every term adds -w x~ kron (C y) to the last column and w y^T C y to
+/// the corner (eq. 9). Inputs must be valid (validateCorrespondence) and are centred on the given
+/// centroids.
 class QuadraticFormAccumulator {
  public:
   QuadraticFormAccumulator(const Eigen::Vector3d& source_centroid,
@@ -45,23 +48,20 @@ class QuadraticFormAccumulator {
   void add(const Correspondence& correspondence);
 
   /// The form accumulated so far (the accumulator may keep accumulating afterwards).
-  QuadraticForm form();
+  QuadraticForm form() const;
 
  private:
-  static constexpr int kBatch = 64;
+  /// A term w c c^T (c unit) with centred x and y.
   void addRankOne(const Eigen::Vector3d& x, const Eigen::Vector3d& y, const Eigen::Vector3d& c,
-                  double sqrt_weight);
-  void flush();
+                  double weight);
 
   Eigen::Vector3d source_centroid_;
   Eigen::Vector3d target_centroid_;
-  Matrix13d rank_one_sum_ = Matrix13d::Zero();  // lower triangle used
-  Eigen::Matrix<double, 13, kBatch> batch_;
-  int batch_size_ = 0;
-  // Point terms: sums of w x~ x~^T, w x~ y^T and w y^T y (centred).
-  Eigen::Matrix4d point_xx_ = Eigen::Matrix4d::Zero();
-  Eigen::Matrix<double, 4, 3> point_xy_ = Eigen::Matrix<double, 4, 3>::Zero();
-  double point_yy_ = 0.0;
+  // Sums over the terms, indexed by the upper triangles of x~ x~^T (10) and of c c^T (6):
+  Eigen::Matrix<double, 10, 6> rank_one_moments_ = Eigen::Matrix<double, 10, 6>::Zero();
+  Vector10d point_moments_ = Vector10d::Zero();                                // w x~ x~^T
+  Eigen::Matrix<double, 4, 3> offsets_ = Eigen::Matrix<double, 4, 3>::Zero();  // w x~ (C y)^T
+  double offset_square_ = 0.0;                                                 // w y^T C y
   int effective_count_ = 0;
 };
 
