@@ -106,20 +106,22 @@ struct Iterates {
   }
 
   // H_kl = trace(A_k X A_l S^-1) = <A_k, B_l> with B_l = X A_l S^-1 = sum over the nonzeros
-  // A_l(r, s) of A_l(r, s) X(:, r) S^-1(s, :): one outer product per nonzero of A_l.
+  // A_l(r, s) of A_l(r, s) X(:, r) S^-1(s, :), one column of B_l at a time (a multiple of
+  // X(:, r) per nonzero). H is symmetric: only k >= l is gathered.
   void formSchurComplement() {
     for (int l = 0; l < m_; ++l) {
-      B.setZero();
-      for (const FullEntry& e : full[l]) {
-        B.noalias() += (e.value * X.col(e.row)) * S_inv.col(e.col).transpose();
+      for (int j = 0; j < n_; ++j) {
+        work.setZero();
+        for (const FullEntry& e : full[l]) work += (e.value * S_inv(e.col, j)) * X.col(e.row);
+        B.col(j) = work;
       }
-      for (int k = 0; k < m_; ++k) {
+      for (int k = l; k < m_; ++k) {
         double sum = 0.0;
         for (const FullEntry& a : full[k]) sum += a.value * B(a.col, a.row);
         schur(k, l) = sum;
+        schur(l, k) = sum;
       }
     }
-    schur = (0.5 * (schur + schur.transpose())).eval();
   }
 
   // L^-1 for a lower-triangular L, by forward substitution.
@@ -146,64 +148,95 @@ struct Iterates {
     return smallest >= -fraction ? 1.0 : -fraction / smallest;
   }
 
-  // A lower bound within 1e-3 (relative) of lambda_min(A), or `floor` when lambda_min >= floor,
-  // from a Householder tridiagonalisation and bisection on the Sturm count; A is overwritten.
-  // The step length needs no more accuracy: it is 0.1% short at worst.
+  // A lower bound on lambda_min(A), or `floor` when lambda_min >= floor; A is overwritten.
+  // Householder tridiagonalisation, then Laguerre's iteration on det(T - x I) from the
+  // Gershgorin bound: from the left of the spectrum it rises monotonically to lambda_min (all
+  // roots are real), cubically for a simple root, exactly for a multiple one. Every iterate is
+  // checked by the Sturm count to lie below lambda_min, so rounding never yields an overshoot.
+  // It stops when a step gains less than 1e-3 (relative): the step length needs no more.
   double smallestEigenvalueLowerBound(Matrix& A, double floor) {
     const int n = static_cast<int>(A.rows());
-    for (int k = 0; k + 2 < n; ++k) {
-      const int tail = n - k - 1;
-      auto x = A.col(k).segment(k + 1, tail);
-      const double norm_x = x.norm();
-      if (norm_x == 0.0) {
-        off_diagonal(k) = 0.0;
-        continue;
-      }
-      const double alpha = x(0) > 0.0 ? -norm_x : norm_x;
-      auto v = householder.head(tail);
-      v = x;
-      v(0) -= alpha;
-      v /= v.norm();
-      auto sub = A.block(k + 1, k + 1, tail, tail);
-      auto p = work.head(tail);
-      p.noalias() = sub.lazyProduct(v);
-      p -= v.dot(p) * v;
-      // sub <- H sub H with H = I - 2 v v^T: sub - 2 (v p^T + p v^T).
-      sub.noalias() -= 2.0 * (v * p.transpose() + p * v.transpose());
-      off_diagonal(k) = alpha;
-    }
-    for (int k = 0; k < n; ++k) diagonal(k) = A(k, k);
-    if (n >= 2) off_diagonal(n - 2) = A(n - 1, n - 2);
+    tridiagonalize(A);
     double lower = std::numeric_limits<double>::infinity();
-    double upper = -std::numeric_limits<double>::infinity();
     for (int k = 0; k < n; ++k) {
       const double radius = (k > 0 ? std::abs(off_diagonal(k - 1)) : 0.0) +
                             (k + 1 < n ? std::abs(off_diagonal(k)) : 0.0);
       lower = std::min(lower, diagonal(k) - radius);
-      upper = std::max(upper, diagonal(k) + radius);
     }
-    auto countBelow = [&](double x) {
-      int count = 0;
-      double q = 1.0;
-      for (int k = 0; k < n; ++k) {
-        q = diagonal(k) - x - (k > 0 ? off_diagonal(k - 1) * off_diagonal(k - 1) / q : 0.0);
-        if (q == 0.0) q = -std::numeric_limits<double>::epsilon() * (std::abs(x) + 1e-300);
-        count += q < 0.0 ? 1 : 0;
-      }
-      return count;
-    };
-    if (countBelow(floor) == 0) return floor;
-    double high = std::min(upper, floor);
-    lower -= 1e-12 * std::max(high - lower, std::numeric_limits<double>::min());
-    while (high - lower > 1e-3 * std::max(std::abs(lower), std::numeric_limits<double>::min())) {
-      const double middle = 0.5 * (lower + high);
-      if (countBelow(middle) >= 1) {
-        high = middle;
-      } else {
-        lower = middle;
-      }
+    if (sturm(floor).below) return floor;
+    // Step back from the Gershgorin bound so that T - x I is safely positive definite.
+    double x = lower - 1e-12 * (std::abs(lower) + std::abs(floor)) - 1e-300;
+    for (int iteration = 0; iteration < 64; ++iteration) {
+      const SturmValues values = sturm(x);
+      if (!values.below) break;  // rounding; the last verified x stands
+      lower = x;
+      const double spread = std::max(0.0, (n - 1) * (n * values.H - values.G * values.G));
+      const double step = n / (values.G + std::sqrt(spread));
+      if (!(step > 1e-3 * std::abs(x))) break;
+      x += step;
     }
     return lower;
+  }
+
+  // Reduces A to the tridiagonal (diagonal, off_diagonal) by Householder reflections H A H,
+  // H = I - 2 v v^T with v zero above row k + 1; H A H only changes rows and columns k onwards.
+  void tridiagonalize(Matrix& A) {
+    const int n = static_cast<int>(A.rows());
+    for (int k = 0; k + 2 < n; ++k) {
+      householder = A.col(k);
+      for (int i = 0; i <= k; ++i) householder(i) = 0.0;
+      const double norm_x = householder.norm();
+      if (norm_x == 0.0) {
+        off_diagonal(k) = 0.0;
+        continue;
+      }
+      const double alpha = householder(k + 1) > 0.0 ? -norm_x : norm_x;
+      householder(k + 1) -= alpha;
+      householder /= householder.norm();
+      work.setZero();
+      for (int j = k + 1; j < n; ++j) work += householder(j) * A.col(j);
+      work -= householder.dot(work) * householder;
+      for (int j = k; j < n; ++j) {
+        for (int i = k; i < n; ++i) {
+          A(i, j) -= 2.0 * (householder(i) * work(j) + work(i) * householder(j));
+        }
+      }
+      off_diagonal(k) = alpha;
+    }
+    diagonal = A.diagonal();
+    if (n >= 2) off_diagonal(n - 2) = A(n - 1, n - 2);
+  }
+
+  // The pivots q_k of the LDL^T factorisation of T - x I (the Sturm sequence) and their
+  // derivatives in x give, with f(x) = det(T - x I) = prod q_k, G = -f'/f = sum 1/(lambda_i - x)
+  // and H = -(f'/f)' = sum 1/(lambda_i - x)^2. `below` is x < lambda_min: every q_k positive.
+  struct SturmValues {
+    bool below;
+    double G;
+    double H;
+  };
+  SturmValues sturm(double x) const {
+    const int n = static_cast<int>(diagonal.size());
+    double q = diagonal(0) - x;
+    double dq = -1.0;
+    double ddq = 0.0;
+    bool below = q > 0.0;
+    double g_sum = -dq / q;
+    double h_sum = g_sum * g_sum;
+    for (int k = 1; k < n && below; ++k) {
+      const double inverse = 1.0 / q;
+      const double r = off_diagonal(k - 1) * off_diagonal(k - 1) * inverse;
+      const double ratio = dq * inverse;
+      const double next_ddq = r * (ddq * inverse - 2.0 * ratio * ratio);
+      dq = -1.0 + r * ratio;
+      ddq = next_ddq;
+      q = diagonal(k) - x - r;
+      below = q > 0.0;
+      const double g = dq / q;
+      g_sum -= g;
+      h_sum -= ddq / q - g * g;
+    }
+    return {below, g_sum, h_sum};
   }
 
   int n_ = -1;
