@@ -18,14 +18,14 @@ Vector10d homogeneousRotation(const Eigen::Matrix3d& R) {
 double QuadraticForm::cost(const Eigen::Matrix3d& R, const Eigen::Vector3d& t) const {
   Eigen::Matrix<double, 13, 1> tau;
   tau.head<9>() = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(R.data());
-  tau.segment<3>(9) = t + R * source_centroid - target_centroid;
+  tau.segment<3>(9) = t + R * source_centre - target_centre;
   tau(12) = 1.0;
   return tau.dot(M * tau);
 }
 
-QuadraticFormAccumulator::QuadraticFormAccumulator(const Eigen::Vector3d& source_centroid,
-                                                   const Eigen::Vector3d& target_centroid)
-    : source_centroid_(source_centroid), target_centroid_(target_centroid) {}
+QuadraticFormAccumulator::QuadraticFormAccumulator(const Eigen::Vector3d& source_centre,
+                                                   const Eigen::Vector3d& target_centre)
+    : source_centre_(source_centre), target_centre_(target_centre) {}
 
 namespace {
 
@@ -58,8 +58,8 @@ void QuadraticFormAccumulator::addRankOne(const Eigen::Vector3d& x, const Eigen:
 
 void QuadraticFormAccumulator::addPointToPoint(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
                                                double weight) {
-  const Eigen::Vector3d xc = x - source_centroid_;
-  const Eigen::Vector3d yc = y - target_centroid_;
+  const Eigen::Vector3d xc = x - source_centre_;
+  const Eigen::Vector3d yc = y - target_centre_;
   Eigen::Vector4d wx;
   wx << weight * xc, weight;
   point_moments_ += upperProducts(xc, weight);
@@ -74,16 +74,16 @@ void QuadraticFormAccumulator::addPointToLine(const Eigen::Vector3d& x, const Ei
   // I - d d^T = e1 e1^T + e2 e2^T for an orthonormal basis {e1, e2} of the plane normal to d.
   const Eigen::Vector3d e1 = unit_direction.unitOrthogonal();
   const Eigen::Vector3d e2 = unit_direction.cross(e1);
-  const Eigen::Vector3d xc = x - source_centroid_;
-  const Eigen::Vector3d yc = y - target_centroid_;
+  const Eigen::Vector3d xc = x - source_centre_;
+  const Eigen::Vector3d yc = y - target_centre_;
   addRankOne(xc, yc, e1, weight);
   addRankOne(xc, yc, e2, weight);
   effective_count_ += weight > 0.0 ? 2 : 0;
 }
 
 void QuadraticFormAccumulator::addPointToPlane(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
-                                               const Eigen::Vector3d& unit_normal, double weight) {
-  addRankOne(x - source_centroid_, y - target_centroid_, unit_normal, weight);
+                                               const Eigen::Vector3d& normal, double weight) {
+  addRankOne(x - source_centre_, y - target_centre_, normal, weight);
   effective_count_ += weight > 0.0 ? 1 : 0;
 }
 
@@ -93,8 +93,8 @@ void QuadraticFormAccumulator::addWithInformation(const Eigen::Vector3d& x,
                                                   double weight) {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(information);
   const double largest = eigen.eigenvalues()(2);
-  const Eigen::Vector3d xc = x - source_centroid_;
-  const Eigen::Vector3d yc = y - target_centroid_;
+  const Eigen::Vector3d xc = x - source_centre_;
+  const Eigen::Vector3d yc = y - target_centre_;
   for (int k = 0; k < 3; ++k) {
     const double lambda = eigen.eigenvalues()(k);
     if (!(lambda > 0.0)) continue;
@@ -141,8 +141,8 @@ QuadraticForm QuadraticFormAccumulator::form() const {
     }
   }
   result.M(12, 12) = offset_square_;
-  result.source_centroid = source_centroid_;
-  result.target_centroid = target_centroid_;
+  result.source_centre = source_centre_;
+  result.target_centre = target_centre_;
   result.effective_count = effective_count_;
   return result;
 }
@@ -155,8 +155,9 @@ void centroids(const std::vector<Correspondence>& correspondences, Eigen::Vector
   double count = 0.0;
   for (const Correspondence& c : correspondences) {
     count += 1.0;
-    source_centroid += (c.source_point - source_centroid) / count;
-    target_centroid += (c.target_point - target_centroid) / count;
+    const double step = 1.0 / count;
+    source_centroid += step * (c.source_point - source_centroid);
+    target_centroid += step * (c.target_point - target_centroid);
   }
 }
 
@@ -222,7 +223,7 @@ Eigen::Vector3d optimalTranslation(const QuadraticForm& form, const MarginalForm
       marginal.translation_observable
           ? Eigen::Vector3d(marginal.M_tt.llt().solve(rhs))
           : Eigen::Vector3d(marginal.M_tt.completeOrthogonalDecomposition().solve(rhs));
-  return t_centred - R * form.source_centroid + form.target_centroid;
+  return t_centred - R * form.source_centre + form.target_centre;
 }
 
 }  // namespace certreg

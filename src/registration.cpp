@@ -242,8 +242,8 @@ RegistrationResult Registration::solve(const QuadraticForm& form) {
                     std::to_string(form.effective_count) + ", at least 7 needed";
     return result;
   }
-  if (!form.M.allFinite() || !form.source_centroid.allFinite() ||
-      !form.target_centroid.allFinite()) {
+  if (!form.M.allFinite() || !form.source_centre.allFinite() ||
+      !form.target_centre.allFinite()) {
     RegistrationResult result;
     result.relaxation = settings_.relaxation;
     result.effective_count = form.effective_count;

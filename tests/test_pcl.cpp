@@ -156,6 +156,36 @@ TEST(PclEstimator, PointToPlaneIsExactOnASmoothSurfaceWhereLinearisedLlsIsOnlyCl
   }
 }
 
+// The estimator measures distances to planes, whatever the length of the normals it is given.
+TEST(PclEstimator, NormalsOfAnyLengthGiveTheSamePoseAndCost) {
+  const pcl::PointCloud<pcl::PointNormal> source = smoothSurface();
+  Eigen::Isometry3d truth = Eigen::Isometry3d::Identity();
+  truth.linear() =
+      Eigen::AngleAxisd(40.0 * kDegree, Eigen::Vector3d(0.1, 0.7, -0.4).normalized()).matrix();
+  truth.translation() = Eigen::Vector3d(-0.2, 0.4, 0.1);
+  pcl::PointCloud<pcl::PointNormal> target = transformed(source, truth);
+  for (pcl::PointNormal& p : target) {
+    p.x += 0.01f * std::sin(7.0f * p.y);  // a residual, so that the cost is not zero
+  }
+  TransformationEstimationCertified<pcl::PointNormal, pcl::PointNormal, double> estimator;
+  Eigen::Matrix4d unit_pose;
+  estimator.estimateRigidTransformation(source, target, unit_pose);
+  const RegistrationResult unit = estimator.lastCertificate();
+  ASSERT_TRUE(unit.certified());
+  ASSERT_GT(unit.cost, 1e-6);
+  std::size_t i = 0;
+  for (pcl::PointNormal& p : target) {
+    p.getNormalVector3fMap() *= (i++ % 2 == 0) ? 0.01f : 37.0f;
+  }
+  Eigen::Matrix4d scaled_pose;
+  estimator.estimateRigidTransformation(source, target, scaled_pose);
+  const RegistrationResult scaled = estimator.lastCertificate();
+  EXPECT_TRUE(scaled.certified());
+  EXPECT_NEAR(scaled.cost, unit.cost, 1e-6 * unit.cost);
+  EXPECT_LE(geodesicAngle(scaled.R_target_source, unit.R_target_source), 1e-7);
+  EXPECT_LE((scaled.t_target_source - unit.t_target_source).norm(), 1e-7);
+}
+
 TEST(PclIcp, PointToPointOnTheBunnyMatchesPclsSvdEstimatorAndEndsCertified) {
   auto bun0 = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   auto bun4 = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();

@@ -12,12 +12,13 @@ using Matrix10d = Eigen::Matrix<double, 10, 10>;
 using Vector10d = Eigen::Matrix<double, 10, 1>;
 
 /// The compressed cost of eq. 9, f(R, t) = tau~^T M tau~ with tau~ = [vec(R); t'; 1], built from
-/// data centred on the two centroids (notes sec. 3): x' = x - source_centroid,
-/// y' = y - target_centroid, and t' = t + R source_centroid - target_centroid.
+/// data centred on a source and a target centre (notes sec. 3): x' = x - source_centre,
+/// y' = y - target_centre, and t' = t + R source_centre - target_centre. Any centres within the
+/// data's extent condition M well: buildQuadraticForm uses the centroids.
 struct QuadraticForm {
   Matrix13d M = Matrix13d::Zero();  // symmetric PSD
-  Eigen::Vector3d source_centroid = Eigen::Vector3d::Zero();
-  Eigen::Vector3d target_centroid = Eigen::Vector3d::Zero();
+  Eigen::Vector3d source_centre = Eigen::Vector3d::Zero();
+  Eigen::Vector3d target_centre = Eigen::Vector3d::Zero();
   int effective_count = 0;  // m_hat, eq. 18
 
   /// Cost of a pose (caller's frames), evaluated through M.
@@ -30,19 +31,21 @@ struct QuadraticForm {
 /// x~ times 6 of c, a 10x6 outer product. A point term contributes w (x~ x~^T) kron I3, the same
 /// 10 products of x~ alone. Every term adds -w x~ kron (C y) to the last column and w y^T C y to
 /// the corner (eq. 9). Inputs must be valid (validateCorrespondence) and are centred on the given
-/// centroids.
+/// centres.
 class QuadraticFormAccumulator {
  public:
-  QuadraticFormAccumulator(const Eigen::Vector3d& source_centroid,
-                           const Eigen::Vector3d& target_centroid);
+  QuadraticFormAccumulator(const Eigen::Vector3d& source_centre,
+                           const Eigen::Vector3d& target_centre);
 
   void addPointToPoint(const Eigen::Vector3d& x, const Eigen::Vector3d& y, double weight = 1.0);
   /// `unit_direction` must have unit norm.
   void addPointToLine(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
                       const Eigen::Vector3d& unit_direction, double weight = 1.0);
-  /// `unit_normal` must have unit norm.
+  /// The term weight (n^T (R x + t - y))^2: with a unit normal, weight times the squared
+  /// distance to the plane. For a normal n of any length, weight / |n|^2 gives the distance
+  /// without a square root.
   void addPointToPlane(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
-                       const Eigen::Vector3d& unit_normal, double weight = 1.0);
+                       const Eigen::Vector3d& normal, double weight = 1.0);
   void addWithInformation(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
                           const Eigen::Matrix3d& information, double weight = 1.0);
   void add(const Correspondence& correspondence);
@@ -51,12 +54,12 @@ class QuadraticFormAccumulator {
   QuadraticForm form() const;
 
  private:
-  /// A term w c c^T (c unit) with centred x and y.
+  /// A term w c c^T with centred x and y.
   void addRankOne(const Eigen::Vector3d& x, const Eigen::Vector3d& y, const Eigen::Vector3d& c,
                   double weight);
 
-  Eigen::Vector3d source_centroid_;
-  Eigen::Vector3d target_centroid_;
+  Eigen::Vector3d source_centre_;
+  Eigen::Vector3d target_centre_;
   // Sums over the terms, indexed by the upper triangles of x~ x~^T (10) and of c c^T (6):
   Eigen::Matrix<double, 10, 6> rank_one_moments_ = Eigen::Matrix<double, 10, 6>::Zero();
   Vector10d point_moments_ = Vector10d::Zero();                                // w x~ x~^T

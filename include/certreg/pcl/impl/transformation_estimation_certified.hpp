@@ -4,6 +4,7 @@
 #include <pcl/point_types.h>
 
 #include <cmath>
+#include <optional>
 #include <string>
 
 #include "certreg/pcl/transformation_estimation_certified.hpp"
@@ -167,16 +168,16 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
                   std::to_string(pairs.size()) + " correspondences");
   }
 
-  // Pass 1: what each pair is (skipping non-finite data), and the centroids (notes sec. 3).
+  // One pass: what each pair is (skipping non-finite data), straight into the quadratic form
+  // (eq. 9). The data are centred on the first usable pair, which lies within the data's
+  // extent as conditioning needs (notes sec. 3); differences of floats are exact in double.
   struct Term {
     Eigen::Vector3d x, y, direction;
     PrimitiveType type;
     double weight;
   };
-  std::vector<Term> terms;
-  terms.reserve(pairs.size());
-  Eigen::Vector3d source_sum = Eigen::Vector3d::Zero();
-  Eigen::Vector3d target_sum = Eigen::Vector3d::Zero();
+  std::optional<QuadraticFormAccumulator> accumulator;
+  std::size_t used = 0;
   std::size_t skipped = 0;
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const Pair& pair = pairs[k];
@@ -202,40 +203,33 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
       term.direction = primitive.direction.template cast<double>();
     }
     const bool needs_direction = term.type != PrimitiveType::kPoint;
-    const double direction_norm = term.direction.norm();
+    const double squared_norm = term.direction.squaredNorm();  // floats: no overflow in double
     if (!term.x.allFinite() || !term.y.allFinite() ||
-        (needs_direction && !(std::isfinite(direction_norm) && direction_norm > 0.0))) {
+        (needs_direction && !(std::isfinite(squared_norm) && squared_norm > 0.0))) {
       ++skipped;
       continue;
     }
-    if (needs_direction) term.direction /= direction_norm;
-    source_sum += term.x;
-    target_sum += term.y;
-    terms.push_back(term);
-  }
-  last_used_ = terms.size();
-  last_skipped_ = skipped;
-  if (terms.empty()) {
-    return reject("no finite correspondences (" + std::to_string(skipped) + " skipped)");
-  }
-
-  // Pass 2: the quadratic form (eq. 9) from the centred data, then the certified solve.
-  const double count = static_cast<double>(terms.size());
-  QuadraticFormAccumulator accumulator(source_sum / count, target_sum / count);
-  for (const Term& term : terms) {
+    if (!accumulator) accumulator.emplace(term.x, term.y);
+    ++used;
     switch (term.type) {
       case PrimitiveType::kPoint:
-        accumulator.addPointToPoint(term.x, term.y, term.weight);
+        accumulator->addPointToPoint(term.x, term.y, term.weight);
         break;
       case PrimitiveType::kLine:
-        accumulator.addPointToLine(term.x, term.y, term.direction, term.weight);
+        accumulator->addPointToLine(term.x, term.y,
+                                    term.direction * (1.0 / std::sqrt(squared_norm)), term.weight);
         break;
       case PrimitiveType::kPlane:
-        accumulator.addPointToPlane(term.x, term.y, term.direction, term.weight);
+        accumulator->addPointToPlane(term.x, term.y, term.direction, term.weight / squared_norm);
         break;
     }
   }
-  return registration_.solve(accumulator.form());
+  last_used_ = used;
+  last_skipped_ = skipped;
+  if (!accumulator) {
+    return reject("no finite correspondences (" + std::to_string(skipped) + " skipped)");
+  }
+  return registration_.solve(accumulator->form());
 }
 
 }  // namespace certreg
