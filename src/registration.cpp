@@ -242,8 +242,7 @@ RegistrationResult Registration::solve(const QuadraticForm& form) {
                     std::to_string(form.effective_count) + ", at least 7 needed";
     return result;
   }
-  if (!form.M.allFinite() || !form.source_centre.allFinite() ||
-      !form.target_centre.allFinite()) {
+  if (!form.M.allFinite() || !form.source_centre.allFinite() || !form.target_centre.allFinite()) {
     RegistrationResult result;
     result.relaxation = settings_.relaxation;
     result.effective_count = form.effective_count;
@@ -286,42 +285,33 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   result.iterations = solution.iterations;
   result.sdp_status = solution.status;
 
-  // Recovery (eq. 17): null vector of Z*, and the leading eigenvector of X* (the same at a
-  // tight optimum); each is dehomogenised, projected onto SO(3) and refined locally.
-  std::vector<Eigen::Matrix3d> candidates;
+  // Recovery (eq. 17): the null vector of Z*, dehomogenised, projected onto SO(3) and refined
+  // locally; the leading eigenvector of X* (the same at a tight optimum) is the other candidate,
+  // tried when the first is not certified.
   const bool have_solution = solution.S.allFinite() && solution.X.allFinite();
+  const bool have_multipliers = have_solution && solution.y.allFinite() &&
+                                solution.y.size() == static_cast<Eigen::Index>(problem.A.size());
   Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_Z;
-  Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_X;
-  if (have_solution) {
-    eigen_Z.compute(Matrix10d(solution.S));
-    eigen_X.compute(Matrix10d(solution.X));  // leading eigenvector: the other candidate
-    for (const Vector10d& v :
-         {Vector10d(eigen_Z.eigenvectors().col(0)), Vector10d(eigen_X.eigenvectors().col(9))}) {
-      if (const auto R = dehomogenise(v)) candidates.push_back(*R);
-    }
-  }
-  if (candidates.empty()) {
-    if (const auto R = linearRotation(Q)) candidates.push_back(*R);
-    candidates.emplace_back(Eigen::Matrix3d::Identity());
-  }
-  double best_cost = std::numeric_limits<double>::infinity();
-  for (const Eigen::Matrix3d& candidate : candidates) {
+  if (have_solution) eigen_Z.compute(Matrix10d(solution.S));
+  long double cost = std::numeric_limits<long double>::infinity();
+  auto consider = [&](const Eigen::Matrix3d& candidate) {
     const Eigen::Matrix3d R = refineRotation(Q, candidate, settings_.refinement_iterations);
-    const double candidate_cost = evaluate(Q, R);
-    if (candidate_cost < best_cost) {
-      best_cost = candidate_cost;
+    const Vector10d r = homogeneousRotation(R);
+    const long double candidate_cost =
+        r.cast<long double>().dot(Q.cast<long double>() * r.cast<long double>());
+    if (candidate_cost < cost) {
+      cost = candidate_cost;
       result.R_target_source = R;
     }
-  }
-  result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
-
-  // Certificate: the best rigorous bound over the solver's and the polished multipliers.
-  const Vector10d r = homogeneousRotation(result.R_target_source);
-  long double cost = r.cast<long double>().dot(Q.cast<long double>() * r.cast<long double>());
-  Bound bound;
-  if (have_solution && solution.y.allFinite() &&
-      solution.y.size() == static_cast<Eigen::Index>(problem.A.size())) {
-    bound = lowerBound(Q, problem, solution.y);
+  };
+  // The certificate for the current rotation (notes sec. 3): the bound from the multipliers
+  // polished for it; the bound holds for the computed Q, and for the exact problem it is lower
+  // by Q's rounding.
+  const long double rounding = static_cast<long double>(marginal.rounding / scale);
+  auto polishedBound = [&] {
+    Bound polished_bound;
+    if (!have_multipliers) return polished_bound;
+    const Vector10d r = homogeneousRotation(result.R_target_source);
     std::vector<Vector10d> near_null;
     const Vector10d r_unit = r.normalized();
     for (int i = 0; i < 10 && eigen_Z.eigenvalues()(i) <= kNearNullEigenvalue; ++i) {
@@ -330,11 +320,42 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
       if (u.norm() > 0.5) near_null.push_back(u.normalized());
     }
     const Eigen::VectorXd polished = polishMultipliers(Q, problem, solution.y, r, near_null);
-    if (polished.allFinite()) {
-      const Bound polished_bound = lowerBound(Q, problem, polished);
-      if (polished_bound.value > bound.value) bound = polished_bound;
+    if (polished.allFinite()) polished_bound = lowerBound(Q, problem, polished);
+    polished_bound.value -= rounding;
+    return polished_bound;
+  };
+  auto certifies = [&](const Bound& candidate_bound) {
+    if (!std::isfinite(static_cast<double>(cost))) return false;
+    const long double gap = cost - candidate_bound.value;
+    return gap <= settings_.certify_relative_gap * cost || gap <= settings_.certify_absolute_gap;
+  };
+  if (have_solution) {
+    if (const auto R = dehomogenise(eigen_Z.eigenvectors().col(0))) consider(*R);
+  }
+  Bound bound = polishedBound();
+  if (!certifies(bound)) {
+    // Not certified yet: the other candidates, then the solver's own multipliers as well.
+    bool have_candidate = std::isfinite(static_cast<double>(cost));
+    if (have_solution) {
+      const Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_X(Matrix10d(solution.X));
+      if (const auto R = dehomogenise(eigen_X.eigenvectors().col(9))) {
+        consider(*R);
+        have_candidate = true;
+      }
+    }
+    if (!have_candidate) {
+      if (const auto R = linearRotation(Q)) consider(*R);
+      consider(Eigen::Matrix3d::Identity());
+    }
+    bound = polishedBound();
+    if (have_multipliers) {
+      Bound solver_bound = lowerBound(Q, problem, solution.y);
+      solver_bound.value -= rounding;
+      if (solver_bound.value > bound.value) bound = solver_bound;
     }
   }
+  result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
+
   // Not unique: Z has a second null direction and another rotation reaches the optimal cost
   // within the certificate's tolerance. A second null direction alone is not enough: strict
   // complementarity may fail at a unique optimum, and noise-free problems have many. When the
@@ -358,8 +379,6 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
       }
     }
   }
-  // The bound holds for the computed Q; for the exact problem it is lower by Q's rounding.
-  bound.value -= static_cast<long double>(marginal.rounding / scale);
   result.cost = static_cast<double>(cost) * scale;
   // f* <= cost always, so clamping a bound that rounding lifted above the cost keeps it valid.
   result.lower_bound = static_cast<double>(std::min(bound.value, cost)) * scale;
@@ -372,9 +391,7 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
     return finish(RegistrationStatus::kDegenerate,
                   "rotation not unique: second eigenvalue of Z is about zero");
   }
-  if (gap <= settings_.certify_relative_gap * cost || gap <= settings_.certify_absolute_gap) {
-    return finish(RegistrationStatus::kCertified, "");
-  }
+  if (certifies(bound)) return finish(RegistrationStatus::kCertified, "");
   const bool solver_failed = solution.status == SdpStatus::kNumericalFailure ||
                              solution.status == SdpStatus::kPrimalInfeasible ||
                              solution.status == SdpStatus::kDualInfeasible;
