@@ -104,13 +104,19 @@ class TransformationEstimationCertified
     std::size_t target;
     double weight;
   };
-  // Solves (or reports input_error when not empty), records the certificate, sets the matrix.
+  // Solves the pairs pair_at(0 .. count - 1) (or reports input_error when not empty), records
+  // the certificate, sets the matrix. pair_at(k) returns the Pair k: no copy of the pairs.
+  template <typename PairAt>
   void estimate(const pcl::PointCloud<PointSource>& cloud_src,
-                const pcl::PointCloud<PointTarget>& cloud_tgt, const std::vector<Pair>& pairs,
-                Matrix4& transformation_matrix, const std::string& input_error) const;
+                const pcl::PointCloud<PointTarget>& cloud_tgt, std::size_t count,
+                const PairAt& pair_at, Matrix4& transformation_matrix,
+                const std::string& input_error) const;
+  template <typename PairAt>
   RegistrationResult solvePairs(const pcl::PointCloud<PointSource>& cloud_src,
-                                const pcl::PointCloud<PointTarget>& cloud_tgt,
-                                const std::vector<Pair>& pairs) const;
+                                const pcl::PointCloud<PointTarget>& cloud_tgt, std::size_t count,
+                                const PairAt& pair_at) const;
+  // For the input errors found before any pair is read.
+  static Pair noPair(std::size_t) { return {0, 0, 0.0}; }
 
   RegistrationSettings settings_;
   Metric metric_ = Metric::kDefault;

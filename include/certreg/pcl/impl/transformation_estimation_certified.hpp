@@ -50,14 +50,17 @@ void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::
                                 const pcl::PointCloud<PointTarget>& cloud_tgt,
                                 Matrix4& transformation_matrix) const {
   if (cloud_src.size() != cloud_tgt.size()) {
-    estimate(cloud_src, cloud_tgt, {}, transformation_matrix,
+    estimate(cloud_src, cloud_tgt, 0, noPair, transformation_matrix,
              "source and target clouds differ in size (" + std::to_string(cloud_src.size()) +
                  " and " + std::to_string(cloud_tgt.size()) + " points)");
     return;
   }
-  std::vector<Pair> pairs(cloud_src.size());
-  for (std::size_t i = 0; i < pairs.size(); ++i) pairs[i] = {i, i, 1.0};
-  estimate(cloud_src, cloud_tgt, pairs, transformation_matrix, "");
+  estimate(
+      cloud_src, cloud_tgt, cloud_src.size(),
+      [](std::size_t i) {
+        return Pair{i, i, 1.0};
+      },
+      transformation_matrix, "");
 }
 
 template <typename PointSource, typename PointTarget, typename Scalar>
@@ -67,17 +70,18 @@ void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::
                                 const pcl::PointCloud<PointTarget>& cloud_tgt,
                                 Matrix4& transformation_matrix) const {
   if (indices_src.size() != cloud_tgt.size()) {
-    estimate(cloud_src, cloud_tgt, {}, transformation_matrix,
+    estimate(cloud_src, cloud_tgt, 0, noPair, transformation_matrix,
              "source indices and target cloud differ in size (" +
                  std::to_string(indices_src.size()) + " and " + std::to_string(cloud_tgt.size()) +
                  ")");
     return;
   }
-  std::vector<Pair> pairs(indices_src.size());
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    pairs[i] = {static_cast<std::size_t>(indices_src[i]), i, 1.0};
-  }
-  estimate(cloud_src, cloud_tgt, pairs, transformation_matrix, "");
+  estimate(
+      cloud_src, cloud_tgt, indices_src.size(),
+      [&](std::size_t i) {
+        return Pair{static_cast<std::size_t>(indices_src[i]), i, 1.0};
+      },
+      transformation_matrix, "");
 }
 
 template <typename PointSource, typename PointTarget, typename Scalar>
@@ -88,17 +92,18 @@ void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::
                                 const pcl::Indices& indices_tgt,
                                 Matrix4& transformation_matrix) const {
   if (indices_src.size() != indices_tgt.size()) {
-    estimate(cloud_src, cloud_tgt, {}, transformation_matrix,
+    estimate(cloud_src, cloud_tgt, 0, noPair, transformation_matrix,
              "source and target indices differ in size (" + std::to_string(indices_src.size()) +
                  " and " + std::to_string(indices_tgt.size()) + ")");
     return;
   }
-  std::vector<Pair> pairs(indices_src.size());
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    pairs[i] = {static_cast<std::size_t>(indices_src[i]), static_cast<std::size_t>(indices_tgt[i]),
-                1.0};
-  }
-  estimate(cloud_src, cloud_tgt, pairs, transformation_matrix, "");
+  estimate(
+      cloud_src, cloud_tgt, indices_src.size(),
+      [&](std::size_t i) {
+        return Pair{static_cast<std::size_t>(indices_src[i]),
+                    static_cast<std::size_t>(indices_tgt[i]), 1.0};
+      },
+      transformation_matrix, "");
 }
 
 template <typename PointSource, typename PointTarget, typename Scalar>
@@ -107,19 +112,22 @@ void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::
                                 const pcl::PointCloud<PointTarget>& cloud_tgt,
                                 const pcl::Correspondences& correspondences,
                                 Matrix4& transformation_matrix) const {
-  std::vector<Pair> pairs(correspondences.size());
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    const pcl::Correspondence& c = correspondences[i];
-    pairs[i] = {static_cast<std::size_t>(c.index_query), static_cast<std::size_t>(c.index_match),
-                use_correspondence_weights_ ? static_cast<double>(c.weight) : 1.0};
-  }
-  estimate(cloud_src, cloud_tgt, pairs, transformation_matrix, "");
+  estimate(
+      cloud_src, cloud_tgt, correspondences.size(),
+      [&](std::size_t i) {
+        const pcl::Correspondence& c = correspondences[i];
+        return Pair{static_cast<std::size_t>(c.index_query),
+                    static_cast<std::size_t>(c.index_match),
+                    use_correspondence_weights_ ? static_cast<double>(c.weight) : 1.0};
+      },
+      transformation_matrix, "");
 }
 
 template <typename PointSource, typename PointTarget, typename Scalar>
+template <typename PairAt>
 void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::estimate(
     const pcl::PointCloud<PointSource>& cloud_src, const pcl::PointCloud<PointTarget>& cloud_tgt,
-    const std::vector<Pair>& pairs, Matrix4& transformation_matrix,
+    std::size_t count, const PairAt& pair_at, Matrix4& transformation_matrix,
     const std::string& input_error) const {
   RegistrationResult result;
   {
@@ -127,7 +135,7 @@ void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::estima
     last_used_ = 0;
     last_skipped_ = 0;
     if (input_error.empty()) {
-      result = solvePairs(cloud_src, cloud_tgt, pairs);
+      result = solvePairs(cloud_src, cloud_tgt, count, pair_at);
     } else {
       result.relaxation = settings_.relaxation;
       result.reason = input_error;
@@ -142,9 +150,10 @@ void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::estima
 }
 
 template <typename PointSource, typename PointTarget, typename Scalar>
+template <typename PairAt>
 RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, Scalar>::solvePairs(
     const pcl::PointCloud<PointSource>& cloud_src, const pcl::PointCloud<PointTarget>& cloud_tgt,
-    const std::vector<Pair>& pairs) const {
+    std::size_t count, const PairAt& pair_at) const {
   RegistrationResult invalid;
   invalid.relaxation = settings_.relaxation;
   auto reject = [&](std::string reason, std::optional<std::size_t> index = std::nullopt) {
@@ -153,7 +162,7 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
     return invalid;
   };
   const Metric used_metric = metric();
-  if (pairs.empty()) return reject("no correspondences");
+  if (count == 0) return reject("no correspondences");
   if (used_metric == Metric::kPointToPlane && !pcl::traits::has_normal_v<PointTarget>) {
     return reject("point-to-plane needs target normals: the target point type has none");
   }
@@ -163,9 +172,9 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
         "mixed metric: " + std::to_string(target_primitives_ ? target_primitives_->size() : 0) +
         " target primitives for a target cloud of " + std::to_string(cloud_tgt.size()) + " points");
   }
-  if (!weights_.empty() && weights_.size() != pairs.size()) {
+  if (!weights_.empty() && weights_.size() != count) {
     return reject("weights: " + std::to_string(weights_.size()) + " given for " +
-                  std::to_string(pairs.size()) + " correspondences");
+                  std::to_string(count) + " correspondences");
   }
 
   // One pass: what each pair is (skipping non-finite data), straight into the quadratic form
@@ -179,8 +188,8 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
   std::optional<QuadraticFormAccumulator> accumulator;
   std::size_t used = 0;
   std::size_t skipped = 0;
-  for (std::size_t k = 0; k < pairs.size(); ++k) {
-    const Pair& pair = pairs[k];
+  for (std::size_t k = 0; k < count; ++k) {
+    const Pair pair = pair_at(k);
     if (pair.source >= cloud_src.size() || pair.target >= cloud_tgt.size()) {
       return reject("index out of range", k);
     }
