@@ -279,9 +279,40 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   }
   const Matrix10d Q = marginal.Q / scale;
 
-  // Relaxation and SDP (D).
+  // Relaxation and SDP (D), first to the looser tolerance: polishing usually closes the gap
+  // from there. Only a result that is not certified pays for the SDP to its full accuracy.
   const SdpProblem problem = buildRelaxation(Q, settings_.relaxation);
-  const SdpSolution solution = sdp_solver_.solve(problem);
+  SdpSettings first_pass = settings_.sdp;
+  first_pass.gap_tolerance = std::max(first_pass.gap_tolerance, settings_.sdp_first_tolerance);
+  first_pass.feasibility_tolerance =
+      std::max(first_pass.feasibility_tolerance, settings_.sdp_first_tolerance);
+  const bool looser = first_pass.gap_tolerance > settings_.sdp.gap_tolerance ||
+                      first_pass.feasibility_tolerance > settings_.sdp.feasibility_tolerance;
+  result =
+      certifySolution(form, marginal, Q, scale, problem, sdp_solver_.solve(problem, first_pass));
+  if (looser && result.status != RegistrationStatus::kCertified) {
+    const int first_iterations = result.iterations;
+    result = certifySolution(form, marginal, Q, scale, problem,
+                             sdp_solver_.solve(problem, settings_.sdp));
+    result.iterations += first_iterations;
+  }
+  result.solve_time_us =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+RegistrationResult Registration::certifySolution(const QuadraticForm& form,
+                                                 const MarginalForm& marginal, const Matrix10d& Q,
+                                                 double scale, const SdpProblem& problem,
+                                                 const SdpSolution& solution) const {
+  RegistrationResult result;
+  result.relaxation = settings_.relaxation;
+  result.effective_count = form.effective_count;
+  auto finish = [&](RegistrationStatus status, std::string reason) {
+    result.status = status;
+    result.reason = std::move(reason);
+    return result;
+  };
   result.iterations = solution.iterations;
   result.sdp_status = solution.status;
 

@@ -439,9 +439,9 @@ SdpSolver::~SdpSolver() = default;
 SdpSolver::SdpSolver(SdpSolver&&) noexcept = default;
 SdpSolver& SdpSolver::operator=(SdpSolver&&) noexcept = default;
 
-SdpSolution SdpSolver::solve(const SdpProblem& problem) {
-  if (problem.C.rows() == 10) return solveWith(workspace_->registration_size, problem, settings_);
-  return solveWith(workspace_->any_size, problem, settings_);
+SdpSolution SdpSolver::solve(const SdpProblem& problem, const SdpSettings& settings) {
+  if (problem.C.rows() == 10) return solveWith(workspace_->registration_size, problem, settings);
+  return solveWith(workspace_->any_size, problem, settings);
 }
 
 }  // namespace certreg

@@ -25,6 +25,9 @@ const char* toString(RegistrationStatus status);
 struct RegistrationSettings {
   RelaxationType relaxation = RelaxationType::kStrengthened;
   SdpSettings sdp{1e-9, 1e-9};
+  /// The SDP is first solved to this relative gap and infeasibility (when looser than sdp's),
+  /// and again to sdp's only when that result is not certified.
+  double sdp_first_tolerance = 1e-7;
   /// Certified when (cost - lower_bound) <= certify_relative_gap * cost ...
   double certify_relative_gap = 1e-9;
   /// ... or when (cost - lower_bound) <= certify_absolute_gap * ||Q||_F (cost about zero).
@@ -83,6 +86,10 @@ class Registration {
 
  private:
   RegistrationResult solveForm(const QuadraticForm& form);
+  // Recovery and certificate from one SDP solution (everything but the solve time).
+  RegistrationResult certifySolution(const QuadraticForm& form, const MarginalForm& marginal,
+                                     const Matrix10d& Q, double scale, const SdpProblem& problem,
+                                     const SdpSolution& solution) const;
 
   RegistrationSettings settings_;
   SdpSolver sdp_solver_;

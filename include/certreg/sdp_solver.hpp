@@ -78,7 +78,9 @@ class SdpSolver {
   SdpSolver(SdpSolver&&) noexcept;
   SdpSolver& operator=(SdpSolver&&) noexcept;
 
-  SdpSolution solve(const SdpProblem& problem);
+  SdpSolution solve(const SdpProblem& problem) { return solve(problem, settings_); }
+  /// With other settings for this solve only.
+  SdpSolution solve(const SdpProblem& problem, const SdpSettings& settings);
   const SdpSettings& settings() const { return settings_; }
 
  private:
