@@ -152,7 +152,8 @@ struct Iterates {
   // Householder tridiagonalisation, then Laguerre's iteration on det(T - x I) from the
   // Gershgorin bound: from the left of the spectrum it rises monotonically to lambda_min (all
   // roots are real), cubically for a simple root, exactly for a multiple one. Every iterate is
-  // checked by the Sturm count to lie below lambda_min, so rounding never yields an overshoot.
+  // checked by the Sturm count to lie below lambda_min(T), so rounding in the iteration never
+  // yields an overshoot (T is A to the reduction's rounding, which the step fraction absorbs).
   // It stops when a step gains less than 1e-3 (relative): the step length needs no more.
   double smallestEigenvalueLowerBound(Matrix& A, double floor) {
     const int n = static_cast<int>(A.rows());
