@@ -182,6 +182,36 @@ TEST(Registration, NotCertifiedResultsCarryAValidBound) {
   }
 }
 
+TEST(Registration, SecondSdpPassCertifiesWhatTheLooseFirstPassCannot) {
+  // Minimal, very noisy problems: the SDP at 1e-7 alone leaves some uncertified; the default
+  // solves those again to 1e-9 and certifies them, counting the iterations of both passes.
+  std::mt19937_64 rng(2024);
+  RegistrationSettings loose_only;
+  loose_only.sdp.gap_tolerance = loose_only.sdp_first_tolerance;
+  loose_only.sdp.feasibility_tolerance = loose_only.sdp_first_tolerance;
+  Registration loose(loose_only);
+  Registration two_passes;
+  int rescued = 0;
+  for (int trial = 0; trial < 100; ++trial) {
+    SyntheticSettings synthetic;
+    synthetic.mix = randomMix(7, rng);
+    synthetic.sigma = 1000.0;
+    const SyntheticProblem problem = generateProblem(synthetic, rng);
+    const RegistrationResult first = loose.solve(problem.correspondences);
+    const RegistrationResult result = two_passes.solve(problem.correspondences);
+    if (result.status == RegistrationStatus::kDegenerate) continue;
+    ASSERT_TRUE(result.certified()) << trial << ": " << result.message();
+    if (first.certified()) {
+      EXPECT_EQ(result.iterations, first.iterations) << trial;
+    } else {
+      ++rescued;
+      EXPECT_GT(result.iterations, first.iterations) << trial;
+    }
+  }
+  EXPECT_GE(rescued, 1);
+  std::cout << rescued << " of 100 certified only by the second pass\n";
+}
+
 TEST(Registration, LooseRelaxationTakesACheaperDistinctRotationInsteadOfCallingItDegenerate) {
   // Olsson's dual at a loose optimum has several null directions; the uniqueness search then
   // finds rotations cheaper than the rounded one. Those improve the pose (the certified optimum

@@ -55,7 +55,7 @@ struct RegistrationResult {
   double min_eigenvalue = 0.0;     // of the dual matrix Z
   double second_eigenvalue = 0.0;  // of Z; about zero when the rotation is not unique
   int effective_count = 0;         // m_hat, eq. 18
-  int iterations = 0;              // interior-point iterations
+  int iterations = 0;              // interior-point iterations (of both SDP passes)
   SdpStatus sdp_status = SdpStatus::kNumericalFailure;
   double solve_time_us = 0.0;
   std::optional<std::size_t> offending_index;  // the correspondence an input error is about
