@@ -44,8 +44,15 @@ void BM_SdpSolve_certreg(benchmark::State& state) {
 BENCHMARK(BM_SdpSolve_certreg)->Unit(benchmark::kMicrosecond);
 
 #ifdef CERTREG_HAVE_SDPA
+// SDPA's objectives in our sign convention, and whether it reached its optimal phase.
+struct SdpaResult {
+  double primal_objective;  // ours: <C, X>
+  double dual_objective;    // ours: b^T y
+  bool optimal;             // phase pdOPT
+};
+
 // The same SDP through SDPA: its dual form is our primal (F0 = -C, F_k = A_k, c = b).
-double solveWithSdpa(const SdpProblem& problem) {
+SdpaResult solveWithSdpa(const SdpProblem& problem) {
   SDPA sdpa;
   sdpa.setParameterType(SDPA::PARAMETER_DEFAULT);
   sdpa.setParameterEpsilonStar(kAccuracy);
@@ -72,23 +79,35 @@ double solveWithSdpa(const SdpProblem& problem) {
   sdpa.initializeUpperTriangle();
   sdpa.initializeSolve();
   sdpa.solve();
-  const double objective = -sdpa.getDualObj();
+  const SdpaResult result{-sdpa.getDualObj(), -sdpa.getPrimalObj(),
+                          sdpa.getPhaseValue() == SDPA::pdOPT};
   sdpa.terminate();
-  return objective;
+  return result;
 }
 
 void BM_SdpSolve_SDPA(benchmark::State& state) {
   const std::vector<SdpProblem> problems = registrationSdps();
   std::size_t i = 0;
-  for (auto _ : state) benchmark::DoNotOptimize(solveWithSdpa(problems[i++ % problems.size()]));
-  // Both solvers reach the same optimum: report the largest disagreement.
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(solveWithSdpa(problems[i++ % problems.size()]).primal_objective);
+  }
+  // The largest disagreement of the optima; how many SDPs SDPA ends at its optimal phase, and
+  // how many of our optima lie within SDPA's final [dual, primal] objective interval.
   SdpSolver solver(SdpSettings{kAccuracy, kAccuracy});
   double worst = 0.0;
+  int sdpa_optimal = 0;
+  int inside = 0;
   for (const SdpProblem& problem : problems) {
-    worst =
-        std::max(worst, std::abs(solver.solve(problem).primal_objective - solveWithSdpa(problem)));
+    const double ours = solver.solve(problem).primal_objective;
+    const SdpaResult sdpa = solveWithSdpa(problem);
+    worst = std::max(worst, std::abs(ours - sdpa.primal_objective));
+    sdpa_optimal += sdpa.optimal ? 1 : 0;
+    inside += (sdpa.dual_objective <= ours && ours <= sdpa.primal_objective) ? 1 : 0;
   }
   state.counters["max_objective_difference"] = worst;
+  state.counters["sdpa_optimal_phase"] = sdpa_optimal;
+  state.counters["ours_within_sdpa_interval"] = inside;
+  state.counters["sdps"] = static_cast<double>(problems.size());
 }
 BENCHMARK(BM_SdpSolve_SDPA)->Unit(benchmark::kMicrosecond);
 #endif
