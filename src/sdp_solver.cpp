@@ -180,27 +180,41 @@ struct Iterates {
   }
 
   // Reduces A to the tridiagonal (diagonal, off_diagonal) by Householder reflections H A H,
-  // H = I - 2 v v^T with v zero above row k + 1; H A H only changes rows and columns k onwards.
+  // H = I - beta v v^T with v zero above row k + 1, reading and updating the lower triangle
+  // only: with p = beta A v and w = p - (beta/2)(p^T v) v, H A H = A - v w^T - w v^T.
   void tridiagonalize(Matrix& A) {
     const int n = static_cast<int>(A.rows());
+    Vector& v = householder;
+    Vector& w = work;
     for (int k = 0; k + 2 < n; ++k) {
-      householder = A.col(k);
-      for (int i = 0; i <= k; ++i) householder(i) = 0.0;
-      const double norm_x = householder.norm();
-      if (norm_x == 0.0) {
+      double sigma = 0.0;  // |x|^2, x = A(k+1:n, k)
+      for (int i = k + 1; i < n; ++i) sigma += A(i, k) * A(i, k);
+      if (sigma == 0.0) {
         off_diagonal(k) = 0.0;
         continue;
       }
-      const double alpha = householder(k + 1) > 0.0 ? -norm_x : norm_x;
-      householder(k + 1) -= alpha;
-      householder /= householder.norm();
-      work.setZero();
-      for (int j = k + 1; j < n; ++j) work += householder(j) * A.col(j);
-      work -= householder.dot(work) * householder;
-      for (int j = k; j < n; ++j) {
-        for (int i = k; i < n; ++i) {
-          A(i, j) -= 2.0 * (householder(i) * work(j) + work(i) * householder(j));
+      const double x0 = A(k + 1, k);
+      const double alpha = x0 > 0.0 ? -std::sqrt(sigma) : std::sqrt(sigma);
+      for (int i = k + 1; i < n; ++i) v(i) = A(i, k);
+      v(k + 1) -= alpha;
+      const double beta = 1.0 / (sigma - x0 * alpha);  // 2 / |v|^2
+      for (int i = k + 1; i < n; ++i) w(i) = 0.0;
+      for (int j = k + 1; j < n; ++j) {
+        double sum = A(j, j) * v(j);
+        for (int i = j + 1; i < n; ++i) {
+          w(i) += A(i, j) * v(j);
+          sum += A(i, j) * v(i);
         }
+        w(j) += sum;
+      }
+      double pv = 0.0;
+      for (int i = k + 1; i < n; ++i) {
+        w(i) *= beta;
+        pv += w(i) * v(i);
+      }
+      for (int i = k + 1; i < n; ++i) w(i) -= 0.5 * beta * pv * v(i);
+      for (int j = k + 1; j < n; ++j) {
+        for (int i = j; i < n; ++i) A(i, j) -= v(i) * w(j) + w(i) * v(j);
       }
       off_diagonal(k) = alpha;
     }
