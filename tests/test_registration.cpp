@@ -183,18 +183,21 @@ TEST(Registration, NotCertifiedResultsCarryAValidBound) {
 }
 
 TEST(Registration, SecondSdpPassCertifiesWhatTheLooseFirstPassCannot) {
-  // Minimal, very noisy problems: the SDP at 1e-7 alone leaves some uncertified; the default
-  // solves those again to 1e-9 and certifies them, counting the iterations of both passes.
+  // Very noisy problems: a first pass as loose as 1e-1 alone leaves many uncertified (at the
+  // default 1e-4, none of 400 in our runs); the second pass solves those again to 1e-9 and
+  // certifies them, counting the iterations of both passes.
   std::mt19937_64 rng(2024);
-  RegistrationSettings loose_only;
-  loose_only.sdp.gap_tolerance = loose_only.sdp_first_tolerance;
-  loose_only.sdp.feasibility_tolerance = loose_only.sdp_first_tolerance;
+  RegistrationSettings settings;
+  settings.sdp_first_tolerance = 1e-1;
+  RegistrationSettings loose_only = settings;
+  loose_only.sdp.gap_tolerance = settings.sdp_first_tolerance;
+  loose_only.sdp.feasibility_tolerance = settings.sdp_first_tolerance;
   Registration loose(loose_only);
-  Registration two_passes;
+  Registration two_passes(settings);
   int rescued = 0;
   for (int trial = 0; trial < 100; ++trial) {
     SyntheticSettings synthetic;
-    synthetic.mix = randomMix(7, rng);
+    synthetic.mix = randomMix(7 + trial % 9, rng);
     synthetic.sigma = 1000.0;
     const SyntheticProblem problem = generateProblem(synthetic, rng);
     const RegistrationResult first = loose.solve(problem.correspondences);
@@ -208,7 +211,7 @@ TEST(Registration, SecondSdpPassCertifiesWhatTheLooseFirstPassCannot) {
       EXPECT_GT(result.iterations, first.iterations) << trial;
     }
   }
-  EXPECT_GE(rescued, 1);
+  EXPECT_GE(rescued, 10);
   std::cout << rescued << " of 100 certified only by the second pass\n";
 }
 
