@@ -286,10 +286,12 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   first_pass.gap_tolerance = std::max(first_pass.gap_tolerance, settings_.sdp_first_tolerance);
   first_pass.feasibility_tolerance =
       std::max(first_pass.feasibility_tolerance, settings_.sdp_first_tolerance);
-  const bool looser = first_pass.gap_tolerance > settings_.sdp.gap_tolerance ||
-                      first_pass.feasibility_tolerance > settings_.sdp.feasibility_tolerance;
-  result =
-      certifySolution(form, marginal, Q, scale, problem, sdp_solver_.solve(problem, first_pass));
+  // The Olsson relaxation is seldom tight, and would mostly pay for both passes.
+  const bool looser = settings_.relaxation == RelaxationType::kStrengthened &&
+                      (first_pass.gap_tolerance > settings_.sdp.gap_tolerance ||
+                       first_pass.feasibility_tolerance > settings_.sdp.feasibility_tolerance);
+  result = certifySolution(form, marginal, Q, scale, problem,
+                           sdp_solver_.solve(problem, looser ? first_pass : settings_.sdp));
   if (looser && result.status != RegistrationStatus::kCertified) {
     const int first_iterations = result.iterations;
     result = certifySolution(form, marginal, Q, scale, problem,
