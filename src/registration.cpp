@@ -42,6 +42,19 @@ std::string RegistrationResult::message() const {
 
 namespace {
 
+// A result for `form`, its status and reason still to be set.
+RegistrationResult resultFor(const QuadraticForm& form, RelaxationType relaxation) {
+  RegistrationResult result;
+  result.relaxation = relaxation;
+  result.effective_count = form.effective_count;
+  return result;
+}
+
+void setStatus(RegistrationResult& result, RegistrationStatus status, std::string reason) {
+  result.status = status;
+  result.reason = std::move(reason);
+}
+
 constexpr int kMinimumEffectiveCount = 7;     // paper sec. 5, after Ramalingam and Taguchi
 constexpr double kNearNullEigenvalue = 1e-8;  // of the normalised Z, for polishing
 
@@ -254,12 +267,9 @@ RegistrationResult Registration::solve(const QuadraticForm& form) {
 
 RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   const auto start = std::chrono::steady_clock::now();
-  RegistrationResult result;
-  result.relaxation = settings_.relaxation;
-  result.effective_count = form.effective_count;
+  RegistrationResult result = resultFor(form, settings_.relaxation);
   auto finish = [&](RegistrationStatus status, std::string reason) {
-    result.status = status;
-    result.reason = std::move(reason);
+    setStatus(result, status, std::move(reason));
     result.solve_time_us =
         std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
     return result;
@@ -307,12 +317,9 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
                                                  const MarginalForm& marginal, const Matrix10d& Q,
                                                  double scale, const SdpProblem& problem,
                                                  const SdpSolution& solution) const {
-  RegistrationResult result;
-  result.relaxation = settings_.relaxation;
-  result.effective_count = form.effective_count;
+  RegistrationResult result = resultFor(form, settings_.relaxation);
   auto finish = [&](RegistrationStatus status, std::string reason) {
-    result.status = status;
-    result.reason = std::move(reason);
+    setStatus(result, status, std::move(reason));
     return result;
   };
   result.iterations = solution.iterations;
