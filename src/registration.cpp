@@ -247,20 +247,17 @@ RegistrationResult Registration::solve(const std::vector<Correspondence>& corres
 }
 
 RegistrationResult Registration::solve(const QuadraticForm& form) {
+  RegistrationResult invalid = resultFor(form, settings_.relaxation);
   if (form.effective_count < kMinimumEffectiveCount) {
-    RegistrationResult result;
-    result.relaxation = settings_.relaxation;
-    result.effective_count = form.effective_count;
-    result.reason = "too few correspondences: m_hat = 3 points + 2 lines + planes = " +
-                    std::to_string(form.effective_count) + ", at least 7 needed";
-    return result;
+    setStatus(invalid, RegistrationStatus::kInvalidInput,
+              "too few correspondences: m_hat = 3 points + 2 lines + planes = " +
+                  std::to_string(form.effective_count) + ", at least 7 needed");
+    return invalid;
   }
   if (!form.M.allFinite() || !form.source_centre.allFinite() || !form.target_centre.allFinite()) {
-    RegistrationResult result;
-    result.relaxation = settings_.relaxation;
-    result.effective_count = form.effective_count;
-    result.reason = "values too large: squared distances overflow double precision";
-    return result;
+    setStatus(invalid, RegistrationStatus::kInvalidInput,
+              "values too large: squared distances overflow double precision");
+    return invalid;
   }
   return solveForm(form);
 }
