@@ -179,7 +179,8 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
 
   // One pass: what each pair is (skipping non-finite data), straight into the quadratic form
   // (eq. 9). The data are centred on the first usable pair, which lies within the data's
-  // extent as conditioning needs (notes sec. 3); differences of floats are exact in double.
+  // extent as conditioning needs (notes sec. 3); the difference of two floats within a factor
+  // 2^29 of each other is exact in double.
   struct Term {
     Eigen::Vector3d x, y, direction;
     PrimitiveType type;
