@@ -48,12 +48,13 @@ void QuadraticFormAccumulator::addRankOne(const Eigen::Vector3d& x, const Eigen:
                                           const Eigen::Vector3d& c, double weight) {
   Eigen::Matrix<double, 6, 1> cc;
   cc << c(0) * c(0), c(0) * c(1), c(0) * c(2), c(1) * c(1), c(1) * c(2), c(2) * c(2);
-  const double w_distance = weight * c.dot(y);
+  const double distance = c.dot(y);
+  const double w_distance = weight * distance;
   Eigen::Vector4d offset;
   offset << w_distance * x, w_distance;
   rank_one_moments_.noalias() += upperProducts(x, weight) * cc.transpose();
   offsets_.noalias() += offset * c.transpose();
-  offset_square_ += w_distance * c.dot(y);
+  offset_square_ += w_distance * distance;
 }
 
 void QuadraticFormAccumulator::addPointToPoint(const Eigen::Vector3d& x, const Eigen::Vector3d& y,

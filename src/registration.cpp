@@ -63,6 +63,12 @@ double evaluate(const Matrix10d& Q, const Eigen::Matrix3d& R) {
   return r.dot(Q * r);
 }
 
+// The same in extended precision, for the certificate.
+long double evaluateExtended(const Matrix10d& Q, const Eigen::Matrix3d& R) {
+  const Eigen::Matrix<long double, 10, 1> r = homogeneousRotation(R).cast<long double>();
+  return r.dot(Q.cast<long double>() * r);
+}
+
 // ||grad f(R exp([w]x))|| at w = 0.
 double gradientNorm(const Matrix10d& Q, const Eigen::Matrix3d& R) {
   const Eigen::Matrix<double, 9, 1> g = (Q * homogeneousRotation(R)).head<9>();
@@ -94,8 +100,10 @@ struct Bound {
 
 // f(R) = gamma + r~^T Z r~ >= gamma + 4 min(0, lambda_min(Z)) for every rotation, since
 // ||r~||^2 = 4 (notes sec. 3). Z is formed and its spectrum computed in extended precision, and
-// lambda_min is lowered by a bound on the eigensolver's backward error.
-Bound lowerBound(const Matrix10d& Q, const SdpProblem& problem, const Eigen::VectorXd& y) {
+// lambda_min is lowered by a bound on the eigensolver's backward error. The bound holds for the
+// computed Q; for the exact problem it is lower by Q's rounding, which is subtracted.
+Bound lowerBound(const Matrix10d& Q, long double rounding, const SdpProblem& problem,
+                 const Eigen::VectorXd& y) {
   Matrix10ld Z = Q.cast<long double>();
   for (std::size_t k = 0; k < problem.A.size(); ++k) {
     const long double yk = y(static_cast<Eigen::Index>(k));
@@ -111,7 +119,7 @@ Bound lowerBound(const Matrix10d& Q, const SdpProblem& problem, const Eigen::Vec
   Bound bound;
   bound.min_eigenvalue = eigen.eigenvalues()(0);
   bound.second_eigenvalue = eigen.eigenvalues()(1);
-  bound.value = gamma + 4.0L * std::min(0.0L, bound.min_eigenvalue - margin);
+  bound.value = gamma + 4.0L * std::min(0.0L, bound.min_eigenvalue - margin) - rounding;
   return bound;
 }
 
@@ -333,17 +341,14 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
   long double cost = std::numeric_limits<long double>::infinity();
   auto consider = [&](const Eigen::Matrix3d& candidate) {
     const Eigen::Matrix3d R = refineRotation(Q, candidate, settings_.refinement_iterations);
-    const Vector10d r = homogeneousRotation(R);
-    const long double candidate_cost =
-        r.cast<long double>().dot(Q.cast<long double>() * r.cast<long double>());
+    const long double candidate_cost = evaluateExtended(Q, R);
     if (candidate_cost < cost) {
       cost = candidate_cost;
       result.R_target_source = R;
     }
   };
   // The certificate for the current rotation (notes sec. 3): the bound from the multipliers
-  // polished for it; the bound holds for the computed Q, and for the exact problem it is lower
-  // by Q's rounding.
+  // polished for it.
   const long double rounding = static_cast<long double>(marginal.rounding / scale);
   auto polishedBound = [&] {
     Bound polished_bound;
@@ -357,8 +362,7 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
       if (u.norm() > 0.5) near_null.push_back(u.normalized());
     }
     const Eigen::VectorXd polished = polishMultipliers(Q, problem, solution.y, r, near_null);
-    if (polished.allFinite()) polished_bound = lowerBound(Q, problem, polished);
-    polished_bound.value -= rounding;
+    if (polished.allFinite()) polished_bound = lowerBound(Q, rounding, problem, polished);
     return polished_bound;
   };
   auto certifies = [&](const Bound& candidate_bound) {
@@ -386,8 +390,7 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
     }
     bound = polishedBound();
     if (have_multipliers) {
-      Bound solver_bound = lowerBound(Q, problem, solution.y);
-      solver_bound.value -= rounding;
+      const Bound solver_bound = lowerBound(Q, rounding, problem, solution.y);
       if (solver_bound.value > bound.value) bound = solver_bound;
     }
   }
@@ -404,9 +407,7 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
       bound.second_eigenvalue <= settings_.degeneracy_tolerance) {
     if (const auto other =
             cheapestDistinctRotation(Q, result.R_target_source, settings_.refinement_iterations)) {
-      const Vector10d r_other = homogeneousRotation(*other);
-      const long double other_cost =
-          r_other.cast<long double>().dot(Q.cast<long double>() * r_other.cast<long double>());
+      const long double other_cost = evaluateExtended(Q, *other);
       if (other_cost < cost - cost_tolerance) {
         result.R_target_source = *other;
         result.t_target_source = optimalTranslation(form, marginal, *other);
