@@ -429,15 +429,33 @@ TEST(PclPrimitives, PlanesEdgesAndCornersOfABoxAreLabelled) {
   EXPECT_GT(face_points, 1000);
   EXPECT_EQ(face_planes, face_points);
   EXPECT_EQ(good_normals, face_planes);
-  // A corner's neighbourhood spans three faces: neither a plane nor a line.
-  int corners = 0;
+  // Edges (two faces, l0 / l1 about 0.34 at 20 neighbours) and corners (three faces, about
+  // 0.47) are planes under the default plane_ratio, normal on the bisector of the faces; under
+  // plane_ratio 0.05 they are points.
+  ClassifySettings strict;
+  strict.plane_ratio = 0.05;
+  const std::vector<PointPrimitive> strict_labels = classifyPrimitives(box, strict);
+  int edge_points = 0, corners = 0, planes = 0, bisector_normals = 0, strict_points = 0;
   for (std::size_t i = 0; i < box.size(); ++i) {
-    if ((box[i].getVector3fMap().cwiseAbs().array() > 0.999f).all()) {
-      ++corners;
-      EXPECT_EQ(labels[i].type, PrimitiveType::kPoint);
+    const Eigen::Vector3f p = box[i].getVector3fMap();
+    const Eigen::Array3f on_face = (p.cwiseAbs().array() > 0.999f).cast<float>();
+    const bool edge_middle = on_face.sum() == 2.0f && (p.cwiseAbs().array() < 0.5f).count() == 1;
+    const bool corner = on_face.sum() == 3.0f;
+    if (!edge_middle && !corner) continue;
+    edge_points += edge_middle ? 1 : 0;
+    corners += corner ? 1 : 0;
+    const Eigen::Vector3f bisector = (on_face * p.array().sign()).matrix().normalized();
+    if (labels[i].type == PrimitiveType::kPlane) {
+      ++planes;
+      bisector_normals += std::abs(labels[i].direction.dot(bisector)) > 0.99f ? 1 : 0;
     }
+    strict_points += strict_labels[i].type == PrimitiveType::kPoint ? 1 : 0;
   }
+  EXPECT_GT(edge_points, 100);
   EXPECT_EQ(corners, 8);
+  EXPECT_EQ(planes, edge_points + corners);
+  EXPECT_EQ(bisector_normals, edge_points + corners);
+  EXPECT_EQ(strict_points, edge_points + corners);
   // Lines need a thin structure: a sampled segment.
   pcl::PointCloud<pcl::PointXYZ> segment;
   for (int i = 0; i < 100; ++i) {
