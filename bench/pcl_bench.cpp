@@ -143,11 +143,13 @@ Cloud::Ptr cloudOf(const std::vector<certreg::ScenePoint>& points) {
   return cloud;
 }
 
-// Two scans of the building scene (seed 1) sampled every `spacing`, the source moved by the
+// Two scans of a building scene (seed 1) sampled every `spacing`, the source moved by the
 // demo's pose with a rotation of `radians` (as `certreg scene`).
-certreg::ScanPair demoScans(double spacing, double radians, Eigen::Isometry3d& truth) {
+certreg::ScanPair demoScans(certreg::SceneLayout layout, double spacing, double radians,
+                            Eigen::Isometry3d& truth) {
   std::mt19937_64 rng(1);
   certreg::SceneSettings settings;
+  settings.layout = layout;
   settings.spacing = spacing;
   const std::vector<certreg::ScenePoint> scene = certreg::makeBuildingScene(settings, rng);
   truth = Eigen::Isometry3d::Identity();
@@ -161,7 +163,7 @@ const IcpProblem& icpProblem() {
   static IcpProblem problem = [] {
     IcpProblem p;
     Eigen::Isometry3d T;
-    const certreg::ScanPair pair = demoScans(0.06, 0.17, T);
+    const certreg::ScanPair pair = demoScans(certreg::SceneLayout::kBlocks, 0.06, 0.17, T);
     p.source = cloudOf(pair.source);
     p.target = cloudOf(pair.target);
     pcl::NormalEstimationOMP<Point, Point> normals;
@@ -220,12 +222,13 @@ void BM_Icp_PclPointToPlaneLLS(benchmark::State& state) {
 BENCHMARK(BM_Icp_CertifiedPointToPlane)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_Icp_PclPointToPlaneLLS)->Unit(benchmark::kMillisecond)->Iterations(3);
 
-// Basin of convergence: the demo scene (certreg scene --spacing 0.35), ICP from the true pose
-// rotated by `angle` degrees about a random axis, 20 axes per angle; a success ends within
-// 0.5 degrees and 10 cm of the truth. Counters: success rate per metric.
+// Basin of convergence on both layouts (`certreg scene --spacing 0.35 --layout blocks|street`):
+// ICP from the true pose rotated by `angle` degrees about a random axis, 40 axes per angle; a
+// success ends within 0.5 degrees and 10 cm of the truth. Counters: success rate per metric.
 void BM_InitialRotationSweep(benchmark::State& state) {
+  const auto layout = static_cast<certreg::SceneLayout>(state.range(0));
   Eigen::Isometry3d truth;
-  const certreg::ScanPair pair = demoScans(0.35, 10.0 * M_PI / 180.0, truth);
+  const certreg::ScanPair pair = demoScans(layout, 0.35, 10.0 * M_PI / 180.0, truth);
   const Cloud::Ptr source = cloudOf(pair.source);
   const Cloud::Ptr target = cloudOf(pair.target);
   pcl::NormalEstimationOMP<Point, Point> normals;
@@ -234,15 +237,16 @@ void BM_InitialRotationSweep(benchmark::State& state) {
   normals.compute(*target);
   certreg::ClassifySettings classify;
   classify.k_neighbours = 15;
-  const auto primitives = std::make_shared<const std::vector<certreg::PointPrimitive>>(
-      certreg::classifyPrimitives(*target, classify));
-  const double angle = static_cast<double>(state.range(0)) * M_PI / 180.0;
-  constexpr int kTrials = 20;
+  const std::vector<certreg::PointPrimitive> labels =
+      certreg::classifyPrimitives(*target, classify);
+  const auto primitives = std::make_shared<const std::vector<certreg::PointPrimitive>>(labels);
+  const double angle = static_cast<double>(state.range(1)) * M_PI / 180.0;
+  constexpr int kTrials = 40;
   const certreg::Metric metrics[] = {certreg::Metric::kPointToPoint, certreg::Metric::kPointToPlane,
                                      certreg::Metric::kMixed};
   int successes[3] = {0, 0, 0};
   for (auto _ : state) {
-    std::mt19937_64 axes(static_cast<std::uint64_t>(state.range(0)));
+    std::mt19937_64 axes(static_cast<std::uint64_t>(state.range(1)));
     std::normal_distribution<double> normal;
     for (int trial = 0; trial < kTrials; ++trial) {
       const Eigen::Vector3d axis =
@@ -271,12 +275,23 @@ void BM_InitialRotationSweep(benchmark::State& state) {
       }
     }
   }
+  state.SetLabel(certreg::toString(layout));
   state.counters["point_success"] = successes[0] / static_cast<double>(kTrials);
   state.counters["plane_success"] = successes[1] / static_cast<double>(kTrials);
   state.counters["mixed_success"] = successes[2] / static_cast<double>(kTrials);
+  int counts[3] = {0, 0, 0};
+  for (const certreg::PointPrimitive& label : labels) ++counts[static_cast<int>(label.type)];
+  state.counters["target_points"] = counts[0];
+  state.counters["target_lines"] = counts[1];
+  state.counters["target_planes"] = counts[2];
 }
 
-BENCHMARK(BM_InitialRotationSweep)->DenseRange(15, 90, 15)->Iterations(1)->Unit(benchmark::kSecond);
+BENCHMARK(BM_InitialRotationSweep)
+    ->ArgsProduct({{static_cast<int>(certreg::SceneLayout::kBlocks),
+                    static_cast<int>(certreg::SceneLayout::kStreet)},
+                   benchmark::CreateDenseRange(15, 90, 15)})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 
 }  // namespace
 

@@ -26,9 +26,20 @@ void sampleRectangle(const Eigen::Vector3d& origin, const Eigen::Vector3d& u, do
   }
 }
 
-}  // namespace
+// A vertical pole of height h standing at `foot`, sampled every quarter spacing.
+void samplePole(const Eigen::Vector3d& foot, double h, const SceneSettings& settings,
+                std::normal_distribution<double>& noise, std::mt19937_64& rng,
+                std::vector<ScenePoint>& points) {
+  const double step = settings.spacing / 4.0;
+  for (double z = step; z <= h; z += step) {
+    ScenePoint point;
+    point.position = foot + Eigen::Vector3d(noise(rng), noise(rng), z + noise(rng));
+    point.normal = Eigen::Vector3d::UnitX();  // a line has no normal; any perpendicular
+    points.push_back(point);
+  }
+}
 
-std::vector<ScenePoint> makeBuildingScene(const SceneSettings& settings, std::mt19937_64& rng) {
+std::vector<ScenePoint> makeBlocks(const SceneSettings& settings, std::mt19937_64& rng) {
   std::vector<ScenePoint> points;
   const double half = settings.extent / 2.0;
   sampleRectangle({-half, -half, 0.0}, Eigen::Vector3d::UnitX(), settings.extent,
@@ -59,16 +70,48 @@ std::vector<ScenePoint> makeBuildingScene(const SceneSettings& settings, std::mt
   std::uniform_real_distribution<double> pole_height(3.0, 6.0);
   for (int pole = 0; pole < settings.poles; ++pole) {
     const Eigen::Vector3d foot(position(rng), position(rng), 0.0);
-    const double h = pole_height(rng);
-    const double step = settings.spacing / 4.0;
-    for (double z = step; z <= h; z += step) {
-      ScenePoint point;
-      point.position = foot + Eigen::Vector3d(noise(rng), noise(rng), z + noise(rng));
-      point.normal = Eigen::Vector3d::UnitX();  // a line has no normal; any perpendicular
-      points.push_back(point);
-    }
+    samplePole(foot, pole_height(rng), settings, noise, rng, points);
   }
   return points;
+}
+
+std::vector<ScenePoint> makeStreet(const SceneSettings& settings, std::mt19937_64& rng) {
+  std::vector<ScenePoint> points;
+  const double half_length = settings.street_length / 2.0;
+  const double half_width = settings.street_width / 2.0;
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitX();
+  const Eigen::Vector3d y = Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  sampleRectangle({-half_length, -half_width, 0.0}, x, settings.street_length, y,
+                  settings.street_width, z, settings, rng, points);
+  // The facades face the street.
+  sampleRectangle({-half_length, -half_width, 0.0}, x, settings.street_length, z,
+                  settings.facade_height, y, settings, rng, points);
+  sampleRectangle({-half_length, half_width, 0.0}, x, settings.street_length, z,
+                  settings.facade_height, -y, settings, rng, points);
+  // Lamp posts evenly along the street, alternating sides, a metre off the facades.
+  std::normal_distribution<double> noise(0.0, settings.noise);
+  std::uniform_real_distribution<double> pole_height(3.0, 6.0);
+  const double first = -half_length + 2.0;
+  const double gap =
+      settings.poles > 1 ? (settings.street_length - 4.0) / (settings.poles - 1) : 0.0;
+  for (int pole = 0; pole < settings.poles; ++pole) {
+    const double side = pole % 2 == 0 ? -1.0 : 1.0;
+    const Eigen::Vector3d foot(first + pole * gap, side * (half_width - 1.0), 0.0);
+    samplePole(foot, pole_height(rng), settings, noise, rng, points);
+  }
+  return points;
+}
+
+}  // namespace
+
+const char* toString(SceneLayout layout) {
+  return layout == SceneLayout::kBlocks ? "blocks" : "street";
+}
+
+std::vector<ScenePoint> makeBuildingScene(const SceneSettings& settings, std::mt19937_64& rng) {
+  return settings.layout == SceneLayout::kBlocks ? makeBlocks(settings, rng)
+                                                 : makeStreet(settings, rng);
 }
 
 ScanPair makeScanPair(const std::vector<ScenePoint>& scene, const Eigen::Vector3d& target_view,

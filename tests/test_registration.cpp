@@ -6,6 +6,7 @@
 
 #include "certreg/correspondence_file.hpp"
 #include "certreg/registration.hpp"
+#include "certreg/scene.hpp"
 #include "certreg/so3.hpp"
 #include "certreg/synthetic.hpp"
 #include "certreg/verify.hpp"
@@ -130,6 +131,31 @@ TEST(Registration, ParallelPlanesAreDegenerate) {
   const RegistrationResult result = solve(correspondences);
   EXPECT_EQ(result.status, RegistrationStatus::kDegenerate);
   EXPECT_EQ(result.message(), "translation not observable");
+}
+
+TEST(Registration, StreetPlanesLeaveTheStreetDirectionToThePosts) {
+  // The street layout: ground and facades (normals z and +-y) fix all but x; the lamp posts
+  // (points with the placeholder normal x), as lines along z, fix x too.
+  std::mt19937_64 rng(2);
+  SceneSettings settings;
+  settings.layout = SceneLayout::kStreet;
+  settings.spacing = 0.5;
+  std::vector<Correspondence> planes, planes_and_posts;
+  for (const ScenePoint& point : makeBuildingScene(settings, rng)) {
+    const Eigen::Vector3d& p = point.position;
+    const bool post = point.normal == Eigen::Vector3d::UnitX();
+    if (!post) planes.push_back(Correspondence::pointToPlane(p, p, point.normal));
+    planes_and_posts.push_back(post ? Correspondence::pointToLine(p, p, Eigen::Vector3d::UnitZ())
+                                    : Correspondence::pointToPlane(p, p, point.normal));
+  }
+  ASSERT_GT(planes_and_posts.size(), planes.size() + 50);
+  const RegistrationResult without_posts = solve(planes);
+  EXPECT_EQ(without_posts.status, RegistrationStatus::kDegenerate);
+  EXPECT_EQ(without_posts.message(), "translation not observable");
+  const RegistrationResult with_posts = solve(planes_and_posts);
+  EXPECT_EQ(with_posts.status, RegistrationStatus::kCertified) << with_posts.message();
+  EXPECT_LT(geodesicAngle(with_posts.R_target_source, Eigen::Matrix3d::Identity()), 1e-9);
+  EXPECT_LT(with_posts.t_target_source.norm(), 1e-9);
 }
 
 TEST(Registration, OlssonCertifiesClearlyFewerAtMinimalMhat) {

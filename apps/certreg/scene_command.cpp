@@ -17,6 +17,7 @@ namespace {
 
 struct SceneOptions {
   std::string prefix = "scene";
+  std::string layout = "blocks";
   std::uint64_t seed = 1;
   double noise = 0.005;
   double spacing = 0.25;
@@ -38,6 +39,7 @@ pcl::PointCloud<pcl::PointXYZ> toCloud(const std::vector<ScenePoint>& points) {
 int runScene(const SceneOptions& options) {
   std::mt19937_64 rng(options.seed);
   SceneSettings settings;
+  settings.layout = options.layout == "street" ? SceneLayout::kStreet : SceneLayout::kBlocks;
   settings.noise = options.noise;
   settings.spacing = options.spacing;
   const std::vector<ScenePoint> scene = makeBuildingScene(settings, rng);
@@ -59,8 +61,8 @@ int runScene(const SceneOptions& options) {
   }
   std::ofstream pose(pose_path);
   pose.precision(17);
-  pose << "# T_target_source of " << source_path << " onto " << target_path
-       << " (certreg scene, seed " << options.seed << "), row-major\n";
+  pose << "# T_target_source of " << source_path << " onto " << target_path << " (certreg scene, "
+       << toString(settings.layout) << ", seed " << options.seed << "), row-major\n";
   const Eigen::Matrix4d T = T_target_source.matrix();
   for (int i = 0; i < 4; ++i)
     pose << T(i, 0) << ' ' << T(i, 1) << ' ' << T(i, 2) << ' ' << T(i, 3) << "\n";
@@ -80,6 +82,12 @@ Command addSceneCommand(CLI::App& app) {
   auto options = std::make_shared<SceneOptions>();
   CLI::App* command = app.add_subcommand(
       "scene", "Write two partly overlapping scans of a building-like scene and their true pose");
+  command
+      ->add_option("--layout", options->layout,
+                   "blocks: an open square with boxes and poles; street: two continuous "
+                   "facades and lamp posts")
+      ->check(CLI::IsMember({"blocks", "street"}))
+      ->capture_default_str();
   command
       ->add_option("-o,--prefix", options->prefix,
                    "Writes PREFIX_source.pcd, PREFIX_target.pcd, PREFIX_pose.txt")
