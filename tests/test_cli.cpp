@@ -361,6 +361,20 @@ TEST(CliIcp, SceneWritesTwoScansAndTheirPose) {
               1e-12);
   EXPECT_TRUE(std::ifstream(prefix + "_source.pcd").good());
   EXPECT_TRUE(std::ifstream(prefix + "_target.pcd").good());
+  EXPECT_NE(comment.find("certreg scene, blocks, seed 4"), std::string::npos) << comment;
+}
+
+TEST(CliIcp, SceneLayoutIsChosenAndValidated) {
+  const std::string prefix = testing::TempDir() + "street_test";
+  CliRun run = runCli("scene -o " + prefix + " --layout street --spacing 1");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  std::ifstream pose(prefix + "_pose.txt");
+  std::string comment;
+  std::getline(pose, comment);
+  EXPECT_NE(comment.find("certreg scene, street, seed 1"), std::string::npos) << comment;
+  run = runCli("scene -o " + prefix + " --layout park");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--layout"), std::string::npos) << run.err;
 }
 #endif
 
