@@ -2,6 +2,7 @@
 // solve for m = 10 to 10^6 correspondences, and point-to-plane accumulation throughput.
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -31,17 +32,25 @@ std::vector<SdpProblem> registrationSdps() {
   return problems;
 }
 
-constexpr double kAccuracy = 1e-9;
+// The accuracy of both solvers (relative gap and infeasibilities) is 10^-arg: 1e-9 as the
+// certificate's gap, and 1e-6 and 1e-4 (the whole solve's first pass), where SDPA ends at its
+// optimal phase.
+double accuracy(const benchmark::State& state) {
+  return std::pow(10.0, -static_cast<double>(state.range(0)));
+}
 
 void BM_SdpSolve_certreg(benchmark::State& state) {
   const std::vector<SdpProblem> problems = registrationSdps();
-  SdpSolver solver(SdpSettings{kAccuracy, kAccuracy});
+  SdpSolver solver(SdpSettings{accuracy(state), accuracy(state)});
   std::size_t i = 0;
   for (auto _ : state) {
     benchmark::DoNotOptimize(solver.solve(problems[i++ % problems.size()]));
   }
+  int iterations = 0;
+  for (const SdpProblem& problem : problems) iterations += solver.solve(problem).iterations;
+  state.counters["mean_iterations"] = iterations / static_cast<double>(problems.size());
 }
-BENCHMARK(BM_SdpSolve_certreg)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SdpSolve_certreg)->Arg(9)->Arg(6)->Arg(4)->Unit(benchmark::kMicrosecond);
 
 #ifdef CERTREG_HAVE_SDPA
 // SDPA's objectives in our sign convention, and whether it reached its optimal phase.
@@ -52,11 +61,11 @@ struct SdpaResult {
 };
 
 // The same SDP through SDPA: its dual form is our primal (F0 = -C, F_k = A_k, c = b).
-SdpaResult solveWithSdpa(const SdpProblem& problem) {
+SdpaResult solveWithSdpa(const SdpProblem& problem, double tolerance) {
   SDPA sdpa;
   sdpa.setParameterType(SDPA::PARAMETER_DEFAULT);
-  sdpa.setParameterEpsilonStar(kAccuracy);
-  sdpa.setParameterEpsilonDash(kAccuracy);
+  sdpa.setParameterEpsilonStar(tolerance);
+  sdpa.setParameterEpsilonDash(tolerance);
   sdpa.setDisplay(nullptr);
   const int m = static_cast<int>(problem.A.size());
   const int n = static_cast<int>(problem.C.rows());
@@ -87,19 +96,21 @@ SdpaResult solveWithSdpa(const SdpProblem& problem) {
 
 void BM_SdpSolve_SDPA(benchmark::State& state) {
   const std::vector<SdpProblem> problems = registrationSdps();
+  const double tolerance = accuracy(state);
   std::size_t i = 0;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(solveWithSdpa(problems[i++ % problems.size()]).primal_objective);
+    benchmark::DoNotOptimize(
+        solveWithSdpa(problems[i++ % problems.size()], tolerance).primal_objective);
   }
   // The largest disagreement of the optima; how many SDPs SDPA ends at its optimal phase, and
   // how many of our optima lie within SDPA's final [dual, primal] objective interval.
-  SdpSolver solver(SdpSettings{kAccuracy, kAccuracy});
+  SdpSolver solver(SdpSettings{tolerance, tolerance});
   double worst = 0.0;
   int sdpa_optimal = 0;
   int inside = 0;
   for (const SdpProblem& problem : problems) {
     const double ours = solver.solve(problem).primal_objective;
-    const SdpaResult sdpa = solveWithSdpa(problem);
+    const SdpaResult sdpa = solveWithSdpa(problem, tolerance);
     worst = std::max(worst, std::abs(ours - sdpa.primal_objective));
     sdpa_optimal += sdpa.optimal ? 1 : 0;
     inside += (sdpa.dual_objective <= ours && ours <= sdpa.primal_objective) ? 1 : 0;
@@ -109,7 +120,7 @@ void BM_SdpSolve_SDPA(benchmark::State& state) {
   state.counters["ours_within_sdpa_interval"] = inside;
   state.counters["sdps"] = static_cast<double>(problems.size());
 }
-BENCHMARK(BM_SdpSolve_SDPA)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SdpSolve_SDPA)->Arg(9)->Arg(6)->Arg(4)->Unit(benchmark::kMicrosecond);
 #endif
 
 std::vector<Correspondence> mixedCorrespondences(std::int64_t count) {
