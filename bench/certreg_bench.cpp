@@ -140,24 +140,49 @@ void BM_Solve(benchmark::State& state) {
 }
 BENCHMARK(BM_Solve)->RangeMultiplier(10)->Range(10, 1000000)->Unit(benchmark::kMicrosecond);
 
-void BM_AccumulatePointToPlane(benchmark::State& state) {
+// Random point-to-plane terms as three 3 x count arrays (unit normals).
+struct PlaneTerms {
+  Eigen::Matrix3Xd x, y, normals;
+};
+
+PlaneTerms planeTerms(std::int64_t count) {
   std::mt19937_64 rng(3);
   std::normal_distribution<double> normal;
-  const std::size_t count = static_cast<std::size_t>(state.range(0));
-  std::vector<Eigen::Vector3d> x(count), y(count), n(count);
-  for (std::size_t i = 0; i < count; ++i) {
-    x[i] = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
-    y[i] = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
-    n[i] = Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+  PlaneTerms terms{Eigen::Matrix3Xd(3, count), Eigen::Matrix3Xd(3, count),
+                   Eigen::Matrix3Xd(3, count)};
+  for (Eigen::Index i = 0; i < count; ++i) {
+    terms.x.col(i) = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    terms.y.col(i) = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    terms.normals.col(i) = Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
   }
+  return terms;
+}
+
+// One addPointToPlane call a term.
+void BM_AccumulatePointToPlane(benchmark::State& state) {
+  const PlaneTerms terms = planeTerms(state.range(0));
   for (auto _ : state) {
     QuadraticFormAccumulator accumulator(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
-    for (std::size_t i = 0; i < count; ++i) accumulator.addPointToPlane(x[i], y[i], n[i]);
+    for (Eigen::Index i = 0; i < terms.x.cols(); ++i) {
+      accumulator.addPointToPlane(terms.x.col(i), terms.y.col(i), terms.normals.col(i));
+    }
     benchmark::DoNotOptimize(accumulator.form());
   }
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * state.range(0));
 }
 BENCHMARK(BM_AccumulatePointToPlane)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond);
+
+// The batch call (prefetching).
+void BM_AccumulatePointToPlanes(benchmark::State& state) {
+  const PlaneTerms terms = planeTerms(state.range(0));
+  for (auto _ : state) {
+    QuadraticFormAccumulator accumulator(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+    accumulator.addPointToPlanes(terms.x, terms.y, terms.normals);
+    benchmark::DoNotOptimize(accumulator.form());
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * state.range(0));
+}
+BENCHMARK(BM_AccumulatePointToPlanes)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -5,6 +5,7 @@
 #include <Eigen/QR>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 namespace certreg {
 
@@ -86,6 +87,65 @@ void QuadraticFormAccumulator::addPointToPlane(const Eigen::Vector3d& x, const E
                                                const Eigen::Vector3d& normal, double weight) {
   addRankOne(x - source_centre_, y - target_centre_, normal, weight);
   effective_count_ += weight > 0.0 ? 1 : 0;
+}
+
+namespace {
+
+// Columns ahead to prefetch in batches: enough to hide the memory latency of three streams.
+constexpr Eigen::Index kPrefetchDistance = 64;
+
+// Column i of a 3 x count array, through its data pointer and outer stride.
+class Columns {
+ public:
+  explicit Columns(const Eigen::Ref<const Eigen::Matrix3Xd>& points)
+      : data_(points.data()), stride_(points.outerStride()) {}
+  Eigen::Map<const Eigen::Vector3d> operator[](Eigen::Index i) const {
+    return Eigen::Map<const Eigen::Vector3d>(address(i));
+  }
+  const double* address(Eigen::Index i) const { return data_ + i * stride_; }
+
+ private:
+  const double* data_;
+  Eigen::Index stride_;
+};
+
+template <typename WeightOf>
+void addPlanes(QuadraticFormAccumulator& accumulator, const Eigen::Ref<const Eigen::Matrix3Xd>& x,
+               const Eigen::Ref<const Eigen::Matrix3Xd>& y,
+               const Eigen::Ref<const Eigen::Matrix3Xd>& normals, WeightOf weight_of) {
+  if (y.cols() != x.cols() || normals.cols() != x.cols()) {
+    throw std::invalid_argument("addPointToPlanes: x, y and normals differ in count");
+  }
+  const Columns xs(x), ys(y), ns(normals);
+  const Eigen::Index count = x.cols();
+  for (Eigen::Index i = 0; i < count; ++i) {
+#if defined(__GNUC__)
+    if (i + kPrefetchDistance < count) {
+      __builtin_prefetch(xs.address(i + kPrefetchDistance));
+      __builtin_prefetch(ys.address(i + kPrefetchDistance));
+      __builtin_prefetch(ns.address(i + kPrefetchDistance));
+    }
+#endif
+    accumulator.addPointToPlane(xs[i], ys[i], ns[i], weight_of(i));
+  }
+}
+
+}  // namespace
+
+void QuadraticFormAccumulator::addPointToPlanes(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
+                                                const Eigen::Ref<const Eigen::Matrix3Xd>& y,
+                                                const Eigen::Ref<const Eigen::Matrix3Xd>& normals) {
+  addPlanes(*this, x, y, normals, [](Eigen::Index) { return 1.0; });
+}
+
+void QuadraticFormAccumulator::addPointToPlanes(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
+                                                const Eigen::Ref<const Eigen::Matrix3Xd>& y,
+                                                const Eigen::Ref<const Eigen::Matrix3Xd>& normals,
+                                                const Eigen::Ref<const Eigen::VectorXd>& weights) {
+  if (weights.size() != x.cols()) {
+    throw std::invalid_argument("addPointToPlanes: weights and points differ in count");
+  }
+  addPlanes(*this, x, y, normals, [&weights](Eigen::Index i) { return weights(i); });
 }
 
 void QuadraticFormAccumulator::addWithInformation(const Eigen::Vector3d& x,

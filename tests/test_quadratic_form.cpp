@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <random>
+#include <stdexcept>
 
 #include "certreg/quadratic_form.hpp"
 #include "certreg/synthetic.hpp"
@@ -56,6 +57,62 @@ TEST(QuadraticForm, CountsEffectiveCorrespondences) {
   settings.mix = {2, 3, 4};
   const QuadraticForm form = buildQuadraticForm(generateProblem(settings, rng).correspondences);
   EXPECT_EQ(form.effective_count, 3 * 2 + 2 * 3 + 4);
+}
+
+TEST(QuadraticForm, BatchOfPlanesEqualsTheTermByTermSums) {
+  std::mt19937_64 rng(31);
+  std::normal_distribution<double> normal;
+  const Eigen::Index count = 500;
+  Eigen::Matrix3Xd x(3, count), y(3, count), normals(3, count);
+  Eigen::VectorXd weights(count);
+  for (Eigen::Index i = 0; i < count; ++i) {
+    x.col(i) = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    y.col(i) = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    normals.col(i) = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));  // any length
+    weights(i) = i % 7 == 0 ? 0.0 : std::abs(normal(rng));
+  }
+  const Eigen::Vector3d source_centre(0.5, -1.0, 2.0), target_centre(-0.2, 0.3, 0.1);
+  QuadraticFormAccumulator batch(source_centre, target_centre);
+  QuadraticFormAccumulator weighted_batch(source_centre, target_centre);
+  QuadraticFormAccumulator single(source_centre, target_centre);
+  QuadraticFormAccumulator weighted_single(source_centre, target_centre);
+  batch.addPointToPlanes(x, y, normals);
+  weighted_batch.addPointToPlanes(x, y, normals, weights);
+  for (Eigen::Index i = 0; i < count; ++i) {
+    single.addPointToPlane(x.col(i), y.col(i), normals.col(i));
+    weighted_single.addPointToPlane(x.col(i), y.col(i), normals.col(i), weights(i));
+  }
+  // The same operations in the same order: equal, not merely close.
+  EXPECT_EQ(batch.form().M, single.form().M);
+  EXPECT_EQ(batch.form().effective_count, count);
+  EXPECT_EQ(weighted_batch.form().M, weighted_single.form().M);
+  EXPECT_EQ(weighted_batch.form().effective_count, weighted_single.form().effective_count);
+  EXPECT_LT(weighted_batch.form().effective_count, count);
+  // Columns of a larger array (an outer stride other than 3) give the same sums.
+  Eigen::MatrixXd wide = Eigen::MatrixXd::Zero(5, count);
+  wide.topRows<3>() = x;
+  QuadraticFormAccumulator strided(source_centre, target_centre);
+  strided.addPointToPlanes(wide.topRows<3>(), y, normals);
+  EXPECT_EQ(strided.form().M, single.form().M);
+}
+
+TEST(QuadraticForm, BatchOfPlanesRejectsMismatchedSizes) {
+  QuadraticFormAccumulator accumulator(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());
+  const Eigen::Matrix3Xd four = Eigen::Matrix3Xd::Ones(3, 4);
+  const Eigen::Matrix3Xd five = Eigen::Matrix3Xd::Ones(3, 5);
+  try {
+    accumulator.addPointToPlanes(four, five, four);
+    ADD_FAILURE() << "no exception";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_STREQ(error.what(), "addPointToPlanes: x, y and normals differ in count");
+  }
+  try {
+    accumulator.addPointToPlanes(four, four, four, Eigen::VectorXd::Ones(5));
+    ADD_FAILURE() << "no exception";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_STREQ(error.what(), "addPointToPlanes: weights and points differ in count");
+  }
+  EXPECT_EQ(accumulator.form().effective_count, 0);
 }
 
 TEST(Marginalization, OptimalTranslationMinimisesTheCost) {

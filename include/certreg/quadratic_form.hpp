@@ -46,6 +46,16 @@ class QuadraticFormAccumulator {
   /// without a square root.
   void addPointToPlane(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
                        const Eigen::Vector3d& normal, double weight = 1.0);
+  /// addPointToPlane for every column of x, y and normals (3 x count each), with weight 1 or
+  /// the entries of `weights`: the same sums, term by term, faster on batches too large for the
+  /// cache (the columns ahead are prefetched). Throws std::invalid_argument on mismatched sizes.
+  void addPointToPlanes(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
+                        const Eigen::Ref<const Eigen::Matrix3Xd>& y,
+                        const Eigen::Ref<const Eigen::Matrix3Xd>& normals);
+  void addPointToPlanes(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
+                        const Eigen::Ref<const Eigen::Matrix3Xd>& y,
+                        const Eigen::Ref<const Eigen::Matrix3Xd>& normals,
+                        const Eigen::Ref<const Eigen::VectorXd>& weights);
   void addWithInformation(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
                           const Eigen::Matrix3d& information, double weight = 1.0);
   void add(const Correspondence& correspondence);
