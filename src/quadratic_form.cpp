@@ -94,7 +94,8 @@ namespace {
 // Columns ahead to prefetch in batches: enough to hide the memory latency of three streams.
 constexpr Eigen::Index kPrefetchDistance = 64;
 
-// Column i of a 3 x count array, through its data pointer and outer stride.
+// Column i of a 3 x count array, through its data pointer and outer stride (reading columns
+// through the Ref measured about 20% slower in cache).
 class Columns {
  public:
   explicit Columns(const Eigen::Ref<const Eigen::Matrix3Xd>& points)

@@ -272,25 +272,24 @@ RegistrationResult Registration::solve(const QuadraticForm& form) {
 
 RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   const auto start = std::chrono::steady_clock::now();
-  RegistrationResult result = resultFor(form, settings_.relaxation);
-  auto finish = [&](RegistrationStatus status, std::string reason) {
-    setStatus(result, status, std::move(reason));
-    result.solve_time_us =
-        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+  auto elapsed_us = [&] {
+    return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start)
+        .count();
+  };
+  const MarginalForm marginal = marginalizeTranslation(form, settings_.translation_tolerance);
+  // No SDP to solve: the identity rotation with its optimal translation.
+  auto degenerate = [&](std::string reason) {
+    RegistrationResult result = resultFor(form, settings_.relaxation);
+    result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
+    result.cost = form.cost(result.R_target_source, result.t_target_source);
+    setStatus(result, RegistrationStatus::kDegenerate, std::move(reason));
+    result.solve_time_us = elapsed_us();
     return result;
   };
-
-  const MarginalForm marginal = marginalizeTranslation(form, settings_.translation_tolerance);
-  if (!marginal.translation_observable) {
-    result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
-    result.cost = form.cost(result.R_target_source, result.t_target_source);
-    return finish(RegistrationStatus::kDegenerate, "translation not observable");
-  }
+  if (!marginal.translation_observable) return degenerate("translation not observable");
   const double scale = marginal.Q.norm();
   if (!(scale > 0.0) || !std::isfinite(scale)) {
-    result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
-    result.cost = form.cost(result.R_target_source, result.t_target_source);
-    return finish(RegistrationStatus::kDegenerate, "rotation not observable: the cost ignores it");
+    return degenerate("rotation not observable: the cost ignores it");
   }
   const Matrix10d Q = marginal.Q / scale;
 
@@ -305,16 +304,16 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   const bool looser = settings_.relaxation == RelaxationType::kStrengthened &&
                       (first_pass.gap_tolerance > settings_.sdp.gap_tolerance ||
                        first_pass.feasibility_tolerance > settings_.sdp.feasibility_tolerance);
-  result = certifySolution(form, marginal, Q, scale, problem,
-                           sdp_solver_.solve(problem, looser ? first_pass : settings_.sdp));
+  RegistrationResult result =
+      certifySolution(form, marginal, Q, scale, problem,
+                      sdp_solver_.solve(problem, looser ? first_pass : settings_.sdp));
   if (looser && result.status != RegistrationStatus::kCertified) {
     const int first_iterations = result.iterations;
     result = certifySolution(form, marginal, Q, scale, problem,
                              sdp_solver_.solve(problem, settings_.sdp));
     result.iterations += first_iterations;
   }
-  result.solve_time_us =
-      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+  result.solve_time_us = elapsed_us();
   return result;
 }
 
