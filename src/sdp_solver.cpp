@@ -68,8 +68,8 @@ struct Iterates {
     if (n == n_ && m == m_) return;
     n_ = n;
     m_ = m;
-    for (Matrix* M : {&X, &S, &S_inv, &L_inv_X, &L_inv_S, &Rd, &G, &K, &B, &dX, &dS, &dX_aff,
-                      &dS_aff, &T1, &T2, &best_X, &best_S}) {
+    for (Matrix* M : {&X, &S, &S_inv, &U_X, &U_S, &Rd, &G, &K, &B, &dX, &dS, &dX_aff, &dS_aff, &T1,
+                      &T2, &best_X, &best_S}) {
       M->resize(n, n);
     }
     for (Eigen::VectorXd* v : {&y, &dy, &rp, &base, &A_S_inv, &rhs, &Av, &best_y}) v->resize(m);
@@ -124,26 +124,23 @@ struct Iterates {
     }
   }
 
-  // L^-1 for a lower-triangular L, by forward substitution.
-  static void invertLower(const Matrix& L, Matrix& L_inv) {
-    const int n = static_cast<int>(L.rows());
-    L_inv.setZero();
-    for (int j = 0; j < n; ++j) {
-      L_inv(j, j) = 1.0 / L(j, j);
-      for (int i = j + 1; i < n; ++i) {
-        double sum = 0.0;
-        for (int k = j; k < i; ++k) sum += L(i, k) * L_inv(k, j);
-        L_inv(i, j) = -sum / L(i, i);
-      }
+  // U = L^-T for a lower-triangular L (U upper triangular), one column at a time: row i of
+  // L^-1 is (e_i - sum_{k<i} L(i, k) (row k of L^-1)) / L(i, i), a column of U.
+  void invertTransposedLower(const Matrix& L, Matrix& U) {
+    for (int i = 0; i < n_; ++i) {
+      work.setZero();
+      work(i) = 1.0;
+      for (int k = 0; k < i; ++k) work -= L(i, k) * U.col(k);
+      U.col(i) = work * (1.0 / L(i, i));
     }
   }
 
   // min(1, fraction * alpha_max), alpha_max the largest alpha with L L^T + alpha D PSD:
-  // alpha_max = -1 / lambda_min(L^-1 D L^-T), with lambda_min bounded from below so that the
-  // step never overshoots the boundary of the cone.
-  double stepLength(const Matrix& L_inv, const Matrix& D, double fraction) {
-    T1.noalias() = L_inv.lazyProduct(D);
-    T2.noalias() = T1.lazyProduct(L_inv.transpose());
+  // alpha_max = -1 / lambda_min(U^T D U), U = L^-T, with lambda_min bounded from below so that
+  // the step never overshoots the boundary of the cone.
+  double stepLength(const Matrix& U, const Matrix& D, double fraction) {
+    T1.noalias() = U.transpose().lazyProduct(D);
+    T2.noalias() = T1.lazyProduct(U);
     const double smallest = smallestEigenvalueLowerBound(T2, -fraction);
     return smallest >= -fraction ? 1.0 : -fraction / smallest;
   }
@@ -257,7 +254,7 @@ struct Iterates {
   int n_ = -1;
   int m_ = -1;
   std::vector<std::vector<FullEntry>> full;  // both triangles of every A_k
-  Matrix X, S, S_inv, L_inv_X, L_inv_S, Rd, G, K, B, dX, dS, dX_aff, dS_aff, T1, T2, best_X, best_S;
+  Matrix X, S, S_inv, U_X, U_S, Rd, G, K, B, dX, dS, dX_aff, dS_aff, T1, T2, best_X, best_S;
   Eigen::VectorXd y, dy, rp, base, A_S_inv, rhs, Av, best_y;
   Vector diagonal, off_diagonal, householder, work;  // tridiagonalisation
   Eigen::MatrixXd schur;
@@ -294,6 +291,8 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
   w.y.setZero();
 
   SdpSolution solution;
+  double previous_alpha_p = 1.0;
+  double previous_alpha_d = 1.0;
   double best_merit = std::numeric_limits<double>::infinity();
   int iterations_without_progress = 0;
   auto keepBest = [&](double merit) {
@@ -377,9 +376,9 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     if (w.llt_S.info() != Eigen::Success || w.llt_X.info() != Eigen::Success) {
       return finish(failure(), iteration, true);
     }
-    w.invertLower(w.llt_S.matrixL(), w.L_inv_S);
-    w.invertLower(w.llt_X.matrixL(), w.L_inv_X);
-    w.S_inv.noalias() = w.L_inv_S.transpose().lazyProduct(w.L_inv_S);
+    w.invertTransposedLower(w.llt_S.matrixL(), w.U_S);
+    w.invertTransposedLower(w.llt_X.matrixL(), w.U_X);
+    w.S_inv.noalias() = w.U_S.lazyProduct(w.U_S.transpose());
     w.formSchurComplement();
     // Near the optimum X approaches low rank and H loses definiteness to rounding: retry with
     // a diagonal shift growing from the rounding level.
@@ -421,20 +420,25 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     };
 
     // Predictor (sigma = 0), then Mehrotra's centring sigma = (mu_aff / mu)^3 with the corrector.
+    // mu_aff is evaluated at the previous iteration's step lengths (without the step fraction)
+    // rather than at the predictor's own: two eigenvalue bounds fewer per iteration, which
+    // costs no iteration at moderate accuracy and about one at 1e-9 (certreg_bench).
     direction(0.0, false);
-    const double alpha_p_aff = w.stepLength(w.L_inv_X, w.dX, 1.0);
-    const double alpha_d_aff = w.stepLength(w.L_inv_S, w.dS, 1.0);
+    const double alpha_p_aff = std::min(1.0, previous_alpha_p / settings.step_fraction);
+    const double alpha_d_aff = std::min(1.0, previous_alpha_d / settings.step_fraction);
     const double mu_aff =
         (w.X + alpha_p_aff * w.dX).cwiseProduct(w.S + alpha_d_aff * w.dS).sum() / n;
     const double sigma = std::clamp(std::pow(mu_aff / mu, 3.0), 0.0, 1.0);
     w.dX_aff = w.dX;
     w.dS_aff = w.dS;
     direction(sigma * mu, true);
-    const double alpha_p = w.stepLength(w.L_inv_X, w.dX, settings.step_fraction);
-    const double alpha_d = w.stepLength(w.L_inv_S, w.dS, settings.step_fraction);
+    const double alpha_p = w.stepLength(w.U_X, w.dX, settings.step_fraction);
+    const double alpha_d = w.stepLength(w.U_S, w.dS, settings.step_fraction);
     if (!std::isfinite(alpha_p) || !std::isfinite(alpha_d)) {
       return finish(SdpStatus::kNumericalFailure, iteration, true);
     }
+    previous_alpha_p = alpha_p;
+    previous_alpha_d = alpha_d;
     w.X += alpha_p * w.dX;
     w.y += alpha_d * w.dy;
     w.S += alpha_d * w.dS;
