@@ -293,26 +293,35 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   }
   const Matrix10d Q = marginal.Q / scale;
 
-  // Relaxation and SDP (D), first to the looser tolerance: polishing usually closes the gap
-  // from there. Only a result that is not certified pays for the SDP to its full accuracy.
-  const SdpProblem problem = buildRelaxation(Q, settings_.relaxation);
+  // Relaxation and SDP (D), in passes until one certifies. First to the looser tolerance from
+  // the relaxation's strictly feasible start: polishing usually closes the gap from there (and
+  // that start saves about one iteration in six). Then the same from the solver's default
+  // start, and last to the full accuracy from the default start: on hard problems (near
+  // collinear points, certreg soak) each of these certifies some that the others do not.
+  // Without a looser first tolerance, one pass from the feasible start.
+  SdpProblem problem = buildRelaxation(Q, settings_.relaxation);
   SdpSettings first_pass = settings_.sdp;
   first_pass.gap_tolerance = std::max(first_pass.gap_tolerance, settings_.sdp_first_tolerance);
   first_pass.feasibility_tolerance =
       std::max(first_pass.feasibility_tolerance, settings_.sdp_first_tolerance);
-  // The Olsson relaxation is seldom tight, and would mostly pay for both passes.
+  // The Olsson relaxation is seldom tight, and would mostly pay for every pass.
   const bool looser = settings_.relaxation == RelaxationType::kStrengthened &&
                       (first_pass.gap_tolerance > settings_.sdp.gap_tolerance ||
                        first_pass.feasibility_tolerance > settings_.sdp.feasibility_tolerance);
-  RegistrationResult result =
-      certifySolution(form, marginal, Q, scale, problem,
-                      sdp_solver_.solve(problem, looser ? first_pass : settings_.sdp));
-  if (looser && result.status != RegistrationStatus::kCertified) {
-    const int first_iterations = result.iterations;
+  RegistrationResult result;
+  int iterations = 0;
+  auto certifiedPass = [&](const SdpSettings& sdp_settings) {
     result = certifySolution(form, marginal, Q, scale, problem,
-                             sdp_solver_.solve(problem, settings_.sdp));
-    result.iterations += first_iterations;
+                             sdp_solver_.solve(problem, sdp_settings));
+    iterations += result.iterations;
+    return result.status == RegistrationStatus::kCertified;
+  };
+  if (!certifiedPass(looser ? first_pass : settings_.sdp) && looser) {
+    problem.start_X.resize(0, 0);
+    problem.start_y.resize(0);
+    if (!certifiedPass(first_pass)) certifiedPass(settings_.sdp);
   }
+  result.iterations = iterations;
   result.solve_time_us = elapsed_us();
   return result;
 }

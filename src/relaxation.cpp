@@ -80,8 +80,22 @@ SdpProblem buildRelaxation(const Matrix10d& Q, RelaxationType type) {
   SparseSymmetricMatrix homogenisation;  // eq. 46: y^2 = 1
   homogenisation.entries.push_back({kHomogeneous, kHomogeneous, 1.0});
   problem.A.push_back(homogenisation);
-  problem.b = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(problem.A.size()));
-  problem.b(problem.b.size() - 1) = 1.0;
+  const Eigen::Index m = static_cast<Eigen::Index>(problem.A.size());
+  problem.b = Eigen::VectorXd::Zero(m);
+  problem.b(m - 1) = 1.0;
+  // Strictly feasible start (notes sec. 2): X = blkdiag(I9 / 3, 1), the mean of r~ r~^T over
+  // the rotations, and S = Q + tau I > 0 (Q is PSD): multipliers -tau on the three diagonal
+  // column constraints (their sum is diag(I9, -3)) and -4 tau on the homogenisation.
+  const double tau = 0.1 * Q.norm() + 1e-300;
+  problem.start_X = Eigen::MatrixXd::Identity(10, 10) / 3.0;
+  problem.start_X(kHomogeneous, kHomogeneous) = 1.0;
+  problem.start_y = Eigen::VectorXd::Zero(m);
+  for (int j = 0, k = 0; j < 3; ++j) {
+    for (int l = j; l < 3; ++l, ++k) {
+      if (l == j) problem.start_y(k) = -tau;
+    }
+  }
+  problem.start_y(m - 1) = -4.0 * tau;
   return problem;
 }
 

@@ -289,6 +289,19 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
   w.X = xi * Matrix::Identity(n, n);
   w.S = eta * Matrix::Identity(n, n);
   w.y.setZero();
+  if (problem.start_X.rows() == n && problem.start_X.cols() == n && problem.start_y.size() == m &&
+      problem.start_X.allFinite() && problem.start_y.allFinite()) {
+    w.applyAdjoint(problem.start_y, w.Rd);
+    w.T1 = C - w.Rd;
+    w.T2 = problem.start_X;
+    w.llt_X.compute(w.T2);
+    w.llt_S.compute(w.T1);
+    if (w.llt_X.info() == Eigen::Success && w.llt_S.info() == Eigen::Success) {
+      w.X = w.T2;
+      w.S = w.T1;
+      w.y = problem.start_y;
+    }
+  }
 
   SdpSolution solution;
   double previous_alpha_p = 1.0;

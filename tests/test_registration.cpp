@@ -210,8 +210,8 @@ TEST(Registration, NotCertifiedResultsCarryAValidBound) {
 
 TEST(Registration, SecondSdpPassCertifiesWhatTheLooseFirstPassCannot) {
   // Very noisy problems: a first pass as loose as 1e-1 alone leaves many uncertified (at the
-  // default 1e-4, none of 400 in our runs); the second pass solves those again to 1e-9 and
-  // certifies them, counting the iterations of both passes.
+  // default 1e-4, none of 400 in our runs); the later passes (the same tolerance from the
+  // solver's default start, then 1e-9) certify them, counting the iterations of every pass.
   std::mt19937_64 rng(2024);
   RegistrationSettings settings;
   settings.sdp_first_tolerance = 1e-1;
@@ -238,7 +238,7 @@ TEST(Registration, SecondSdpPassCertifiesWhatTheLooseFirstPassCannot) {
     }
   }
   EXPECT_GE(rescued, 10);
-  std::cout << rescued << " of 100 certified only by the second pass\n";
+  std::cout << rescued << " of 100 certified only by a later pass\n";
 }
 
 TEST(Registration, LooseRelaxationTakesACheaperDistinctRotationInsteadOfCallingItDegenerate) {

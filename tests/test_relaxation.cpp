@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <Eigen/QR>
 #include <random>
@@ -119,6 +120,30 @@ TEST(Relaxation, AverageRotationIsStrictlyFeasible) {
   const SdpProblem problem = buildRelaxation(Matrix10d::Identity(), RelaxationType::kStrengthened);
   for (std::size_t k = 0; k < problem.A.size(); ++k) {
     EXPECT_NEAR(problem.A[k].dot(X), problem.b(static_cast<Eigen::Index>(k)), 1e-15);
+  }
+}
+
+TEST(Relaxation, CarriesAStrictlyFeasibleStart) {
+  // X0 = blkdiag(I9 / 3, 1) and S0 = Q - sum_k y0_k A_k = Q + tau I, for both relaxations.
+  Eigen::Matrix<double, 10, 10> G = Eigen::Matrix<double, 10, 10>::Random();
+  const Matrix10d Q = G * G.transpose();
+  for (RelaxationType type : {RelaxationType::kStrengthened, RelaxationType::kOlsson}) {
+    const SdpProblem problem = buildRelaxation(Q, type);
+    ASSERT_EQ(problem.start_X.rows(), 10);
+    ASSERT_EQ(problem.start_y.size(), problem.b.size());
+    for (std::size_t k = 0; k < problem.A.size(); ++k) {
+      EXPECT_NEAR(problem.A[k].dot(problem.start_X), problem.b(static_cast<Eigen::Index>(k)),
+                  1e-15);
+    }
+    Eigen::MatrixXd S = Q;
+    for (std::size_t k = 0; k < problem.A.size(); ++k) {
+      problem.A[k].addTo(S, -problem.start_y(static_cast<Eigen::Index>(k)));
+    }
+    const Eigen::MatrixXd shift = S - Q;
+    const double tau = shift(0, 0);
+    EXPECT_GT(tau, 0.0);
+    EXPECT_NEAR((shift - tau * Eigen::MatrixXd::Identity(10, 10)).norm(), 0.0, 1e-12 * tau);
+    EXPECT_GT(problem.start_X.ldlt().vectorD().minCoeff(), 0.0);
   }
 }
 

@@ -183,5 +183,34 @@ TEST(SdpSolver, ReusedSolverGivesIdenticalAnswers) {
   EXPECT_EQ(first.iterations, again.iterations);
 }
 
+TEST(SdpSolver, StartsFromAValidStartAndIgnoresAnInvalidOne) {
+  // Lovasz theta of the 5-cycle: X = I / 5 is strictly feasible, and y = (-1, 0, ...) gives
+  // S = -J + I, which is not PSD; y = (-6, 0, ...) gives S = 6 I - J > 0.
+  SdpProblem problem = lovaszTheta(5, cycle(5));
+  SdpSettings no_iterations;
+  no_iterations.max_iterations = 0;
+  SdpSolver solver(no_iterations);
+  const SdpSolution default_start = solver.solve(problem);
+
+  problem.start_X = Eigen::MatrixXd::Identity(5, 5) / 5.0;
+  problem.start_y = Eigen::VectorXd::Zero(6);
+  problem.start_y(0) = -6.0;
+  const SdpSolution started = solver.solve(problem);
+  EXPECT_EQ(started.X, problem.start_X);
+  EXPECT_EQ(started.y, problem.start_y);
+  EXPECT_EQ(started.primal_infeasibility, 0.0);  // a feasible start stays feasible
+  const SdpSolution solved = SdpSolver().solve(problem);
+  EXPECT_EQ(solved.status, SdpStatus::kOptimal);
+  EXPECT_NEAR(solved.primal_objective, -std::sqrt(5.0), 1e-8);
+
+  problem.start_y(0) = -1.0;  // S not positive definite
+  EXPECT_EQ(solver.solve(problem).X, default_start.X);
+  problem.start_y(0) = -6.0;
+  problem.start_X(0, 0) = -1.0;  // X not positive definite
+  EXPECT_EQ(solver.solve(problem).X, default_start.X);
+  problem.start_X = Eigen::MatrixXd::Identity(4, 4);  // wrong size
+  EXPECT_EQ(solver.solve(problem).X, default_start.X);
+}
+
 }  // namespace
 }  // namespace certreg

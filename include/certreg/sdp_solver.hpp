@@ -31,6 +31,11 @@ struct SdpProblem {
   Eigen::MatrixXd C;
   std::vector<SparseSymmetricMatrix> A;
   Eigen::VectorXd b;
+  /// Optional start (X, y), for example a strictly feasible point the problem's author knows.
+  /// Used when its sizes match and both X and C - sum_k y_k A_k are positive definite;
+  /// otherwise (or when empty) the solver starts from scaled identities.
+  Eigen::MatrixXd start_X;
+  Eigen::VectorXd start_y;
 };
 
 struct SdpSettings {
