@@ -16,8 +16,10 @@ namespace {
 
 using namespace certreg;
 
-// The normalised relaxation SDPs of random problems (m_hat 7 to 15, sigma 0.1 to 1).
-std::vector<SdpProblem> registrationSdps() {
+// The normalised relaxation SDPs of random problems (m_hat 7 to 15, sigma 0.1 to 1), with the
+// relaxation's strictly feasible start (as the registration's first pass solves them) or
+// without it (the solvers' default starts, as its later passes).
+std::vector<SdpProblem> registrationSdps(bool with_start) {
   std::mt19937_64 rng(2017);
   std::vector<SdpProblem> problems;
   for (int i = 0; i < 32; ++i) {
@@ -28,19 +30,30 @@ std::vector<SdpProblem> registrationSdps() {
     const MarginalForm marginal = marginalizeTranslation(form, 1e-10);
     problems.push_back(
         buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened));
+    if (!with_start) {
+      problems.back().start_X.resize(0, 0);
+      problems.back().start_y.resize(0);
+    }
   }
   return problems;
 }
 
-// The accuracy of both solvers (relative gap and infeasibilities) is 10^-arg: 1e-9 as the
-// certificate's gap, and 1e-6 and 1e-4 (the whole solve's first pass), where SDPA ends at its
-// optimal phase.
+// Args: the accuracy of both solvers (relative gap and infeasibilities) is 10^-arg0: 1e-9 as
+// the certificate's gap, and 1e-6 and 1e-4 (the whole solve's first pass), where SDPA ends at
+// its optimal phase; arg1 = 1 starts both from the relaxation's start.
 double accuracy(const benchmark::State& state) {
   return std::pow(10.0, -static_cast<double>(state.range(0)));
 }
+bool withStart(const benchmark::State& state) { return state.range(1) != 0; }
+void sdpArgs(benchmark::internal::Benchmark* benchmark) {
+  benchmark->ArgNames({"accuracy", "start"})->Unit(benchmark::kMicrosecond);
+  for (int start : {1, 0}) {
+    for (int digits : {9, 6, 4}) benchmark->Args({digits, start});
+  }
+}
 
 void BM_SdpSolve_certreg(benchmark::State& state) {
-  const std::vector<SdpProblem> problems = registrationSdps();
+  const std::vector<SdpProblem> problems = registrationSdps(withStart(state));
   SdpSolver solver(SdpSettings{accuracy(state), accuracy(state)});
   std::size_t i = 0;
   for (auto _ : state) {
@@ -50,7 +63,7 @@ void BM_SdpSolve_certreg(benchmark::State& state) {
   for (const SdpProblem& problem : problems) iterations += solver.solve(problem).iterations;
   state.counters["mean_iterations"] = iterations / static_cast<double>(problems.size());
 }
-BENCHMARK(BM_SdpSolve_certreg)->Arg(9)->Arg(6)->Arg(4)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SdpSolve_certreg)->Apply(sdpArgs);
 
 #ifdef CERTREG_HAVE_SDPA
 // SDPA's objectives in our sign convention, and whether it reached its optimal phase.
@@ -60,7 +73,8 @@ struct SdpaResult {
   bool optimal;             // phase pdOPT
 };
 
-// The same SDP through SDPA: its dual form is our primal (F0 = -C, F_k = A_k, c = b).
+// The same SDP through SDPA: its dual form is our primal (F0 = -C, F_k = A_k, c = b), from
+// the same start as ours: SDPA's x = -y, its X = C - sum_k y_k A_k (our S), its Y our X.
 SdpaResult solveWithSdpa(const SdpProblem& problem, double tolerance) {
   SDPA sdpa;
   sdpa.setParameterType(SDPA::PARAMETER_DEFAULT);
@@ -74,6 +88,21 @@ SdpaResult solveWithSdpa(const SdpProblem& problem, double tolerance) {
   sdpa.inputBlockSize(1, n);
   sdpa.inputBlockType(1, SDPA::SDP);
   sdpa.initializeUpperTriangleSpace();
+  const bool has_start = problem.start_X.size() > 0;
+  sdpa.setInitPoint(has_start);
+  if (has_start) {
+    Eigen::MatrixXd S = problem.C;
+    for (int k = 0; k < m; ++k) {
+      sdpa.inputInitXVec(k + 1, -problem.start_y(k));
+      problem.A[static_cast<std::size_t>(k)].addTo(S, -problem.start_y(k));
+    }
+    for (int i = 0; i < n; ++i) {
+      for (int j = i; j < n; ++j) {
+        sdpa.inputInitXMat(1, i + 1, j + 1, S(i, j));
+        sdpa.inputInitYMat(1, i + 1, j + 1, problem.start_X(i, j));
+      }
+    }
+  }
   for (int k = 0; k < m; ++k) sdpa.inputCVec(k + 1, problem.b(k));
   for (int i = 0; i < n; ++i) {
     for (int j = i; j < n; ++j) {
@@ -95,7 +124,7 @@ SdpaResult solveWithSdpa(const SdpProblem& problem, double tolerance) {
 }
 
 void BM_SdpSolve_SDPA(benchmark::State& state) {
-  const std::vector<SdpProblem> problems = registrationSdps();
+  const std::vector<SdpProblem> problems = registrationSdps(withStart(state));
   const double tolerance = accuracy(state);
   std::size_t i = 0;
   for (auto _ : state) {
@@ -120,7 +149,7 @@ void BM_SdpSolve_SDPA(benchmark::State& state) {
   state.counters["ours_within_sdpa_interval"] = inside;
   state.counters["sdps"] = static_cast<double>(problems.size());
 }
-BENCHMARK(BM_SdpSolve_SDPA)->Arg(9)->Arg(6)->Arg(4)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SdpSolve_SDPA)->Apply(sdpArgs);
 #endif
 
 std::vector<Correspondence> mixedCorrespondences(std::int64_t count) {

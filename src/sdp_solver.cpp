@@ -53,6 +53,7 @@ struct FullEntry {
   int row;
   int col;
   double value;
+  int transposed;  // offset of (col, row) in a column-major n x n matrix
 };
 
 // Iterates of the interior-point method for matrices of compile-time size N (Eigen::Dynamic
@@ -82,8 +83,8 @@ struct Iterates {
     for (std::size_t k = 0; k < A.size(); ++k) {
       full[k].clear();
       for (const SparseSymmetricMatrix::Entry& e : A[k].entries) {
-        full[k].push_back({e.row, e.col, e.value});
-        if (e.row != e.col) full[k].push_back({e.col, e.row, e.value});
+        full[k].push_back({e.row, e.col, e.value, e.row * n_ + e.col});
+        if (e.row != e.col) full[k].push_back({e.col, e.row, e.value, e.col * n_ + e.row});
       }
     }
   }
@@ -92,7 +93,7 @@ struct Iterates {
   void applyA(const Matrix& M, Eigen::VectorXd& out) const {
     for (int k = 0; k < m_; ++k) {
       double sum = 0.0;
-      for (const FullEntry& e : full[k]) sum += e.value * M(e.col, e.row);
+      for (const FullEntry& e : full[k]) sum += e.value * M.data()[e.transposed];
       out(k) = sum;
     }
   }
@@ -117,7 +118,7 @@ struct Iterates {
       }
       for (int k = l; k < m_; ++k) {
         double sum = 0.0;
-        for (const FullEntry& a : full[k]) sum += a.value * B(a.col, a.row);
+        for (const FullEntry& a : full[k]) sum += a.value * B.data()[a.transposed];
         schur(k, l) = sum;
         schur(l, k) = sum;
       }
