@@ -210,7 +210,7 @@ TEST(Registration, NotCertifiedResultsCarryAValidBound) {
 
 TEST(Registration, SecondSdpPassCertifiesWhatTheLooseFirstPassCannot) {
   // Very noisy problems: a first pass as loose as 1e-1 alone leaves many uncertified (at the
-  // default 1e-4, none of 400 in our runs); the later passes (the same tolerance from the
+  // default 1e-4, 2 of 400 with sigma 0.1 to 1000); the later passes (the same tolerance from the
   // solver's default start, then 1e-9) certify them, counting the iterations of every pass.
   std::mt19937_64 rng(2024);
   RegistrationSettings settings;
