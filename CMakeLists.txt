@@ -60,7 +60,8 @@ if(CERTREG_BUILD_PCL)
   find_package(PCL 1.10 REQUIRED COMPONENTS ${CERTREG_PCL_COMPONENTS})
   add_library(certreg_pcl
     src/pcl/transformation_estimation_certified.cpp
-    src/pcl/primitives.cpp)
+    src/pcl/primitives.cpp
+    src/pcl/correspondence_estimation_by_primitive.cpp)
   add_library(certreg::pcl ALIAS certreg_pcl)
   target_link_libraries(certreg_pcl PUBLIC certreg pcl_common pcl_kdtree pcl_search
     pcl_registration PRIVATE $<BUILD_INTERFACE:certreg_warnings>)

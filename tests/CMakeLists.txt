@@ -45,4 +45,11 @@ if(CERTREG_BUILD_PCL)
   target_compile_definitions(certreg_pcl_tests PRIVATE
     CERTREG_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
   gtest_discover_tests(certreg_pcl_tests DISCOVERY_TIMEOUT 60)
+
+  add_executable(certreg_pcl_matching_tests test_pcl_matching.cpp)
+  target_link_libraries(certreg_pcl_matching_tests PRIVATE certreg::pcl GTest::gtest_main
+    certreg_warnings)
+  target_compile_options(certreg_pcl_matching_tests PRIVATE
+    $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>)
+  gtest_discover_tests(certreg_pcl_matching_tests DISCOVERY_TIMEOUT 60)
 endif()

@@ -283,6 +283,30 @@ TEST(CliIcp, DemoScansRegisterToTheKnownPoseWithCertifiedSteps) {
   EXPECT_TRUE(moved.good()) << output;
 }
 
+TEST(CliIcp, MixedMetricMatchesLikeToLikeByDefaultAndNearestOnRequest) {
+  const std::string data = CERTREG_PROJECT_DATA_DIR;
+  const std::string scans = "icp " + data + "/scene_source.pcd " + data +
+                            "/scene_target.pcd --metric mixed --max-distance 0.5 --truth " + data +
+                            "/scene_pose.txt --json";
+  for (const std::string matching : {"", " --matching like", " --matching nearest"}) {
+    const CliRun run = runCli(scans + matching);
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    const bool like = matching.find("nearest") == std::string::npos;
+    EXPECT_NE(run.out.find(like ? "like-to-like correspondences" : "nearest correspondences"),
+              std::string::npos)
+        << run.out;
+    EXPECT_EQ(run.out.find("source primitives:") != std::string::npos, like) << run.out;
+    EXPECT_NE(run.out.find("target primitives:"), std::string::npos) << run.out;
+    const nlohmann::json result = nlohmann::json::parse(lastLine(run.out));
+    EXPECT_EQ(result["certified_steps"], result["iterations"]) << matching;
+    EXPECT_LT(result["rotation_error_deg"].get<double>(), 0.05) << matching;
+    EXPECT_LT(result["translation_error"].get<double>(), 0.01) << matching;
+  }
+  const CliRun wrong = runCli(scans + " --matching any");
+  EXPECT_EQ(wrong.exit_code, 2) << wrong.err;
+  EXPECT_NE(wrong.err.find("--matching"), std::string::npos) << wrong.err;
+}
+
 TEST(CliIcp, UnreadableEmptyAndNonFiniteCloudsExitWith2) {
   const std::string data = CERTREG_PROJECT_DATA_DIR;
   const std::string target = data + "/scene_target.pcd";

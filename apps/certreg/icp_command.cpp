@@ -14,6 +14,7 @@
 #include <string>
 
 #include "certificate_json.hpp"
+#include "certreg/pcl/correspondence_estimation_by_primitive.hpp"
 #include "certreg/pcl/primitives.hpp"
 #include "certreg/pcl/transformation_estimation_certified.hpp"
 #include "certreg/so3.hpp"
@@ -31,6 +32,7 @@ struct IcpOptions {
   std::string source;
   std::string target;
   std::string metric = "plane";
+  std::string matching = "auto";  // like-to-like for the mixed metric, else nearest
   int max_iterations = 50;
   double max_distance = 1.0;
   double epsilon = 1e-8;
@@ -104,23 +106,28 @@ int runIcp(const IcpOptions& options) {
               << ")\n";
   }
 
-  auto estimator = std::make_shared<Estimator>();
-  estimator->setMetric(metric);
-  if (metric == Metric::kMixed) {
-    ClassifySettings classify = options.classify;
-    classify.k_neighbours = options.normal_k;
-    classify.radius = options.normal_radius;
-    const auto labels = std::make_shared<const std::vector<PointPrimitive>>(
-        classifyPrimitives(*target_points, classify));
+  const bool like_to_like =
+      options.matching == "like" || (options.matching == "auto" && metric == Metric::kMixed);
+  ClassifySettings classify = options.classify;
+  classify.k_neighbours = options.normal_k;
+  classify.radius = options.normal_radius;
+  const auto labelled = [&](const Cloud& cloud, const char* which) {
+    auto labels =
+        std::make_shared<const std::vector<PointPrimitive>>(classifyPrimitives(cloud, classify));
     std::size_t planes = 0, lines = 0;
     for (const PointPrimitive& label : *labels) {
       planes += label.type == PrimitiveType::kPlane ? 1 : 0;
       lines += label.type == PrimitiveType::kLine ? 1 : 0;
     }
-    std::cout << "target primitives: " << planes << " planes, " << lines << " lines, "
+    std::cout << which << " primitives: " << planes << " planes, " << lines << " lines, "
               << labels->size() - planes - lines << " points\n";
-    estimator->setTargetPrimitives(labels);
-  }
+    return labels;
+  };
+  const auto target_labels =
+      metric == Metric::kMixed || like_to_like ? labelled(*target_points, "target") : nullptr;
+  auto estimator = std::make_shared<Estimator>();
+  estimator->setMetric(metric);
+  if (metric == Metric::kMixed) estimator->setTargetPrimitives(target_labels);
   int iteration = 0;
   int certified_steps = 0;
   auto step_start = std::chrono::steady_clock::now();
@@ -147,9 +154,17 @@ int runIcp(const IcpOptions& options) {
   icp.setMaxCorrespondenceDistance(options.max_distance);
   icp.setTransformationEpsilon(options.epsilon);
   icp.setTransformationEstimation(estimator);
+  if (like_to_like) {
+    auto matching = std::make_shared<
+        CorrespondenceEstimationByPrimitive<pcl::PointNormal, pcl::PointNormal, float>>();
+    matching->setSourcePrimitives(labelled(*source_points, "source"));
+    matching->setTargetPrimitives(target_labels);
+    icp.setCorrespondenceEstimation(matching);
+  }
   std::cout << "source " << options.source << ": " << source_points->size() << " points, target "
             << options.target << ": " << target_points->size() << " points, metric "
-            << options.metric << "\n";
+            << options.metric << ", " << (like_to_like ? "like-to-like" : "nearest")
+            << " correspondences\n";
   const auto start = std::chrono::steady_clock::now();
   Cloud aligned;
   icp.align(aligned, init.cast<float>());
@@ -208,6 +223,12 @@ Command addIcpCommand(CLI::App& app) {
   command->add_option("--metric", options->metric, "Distance to the target")
       ->check(CLI::IsMember({"point", "plane", "mixed"}))
       ->capture_default_str();
+  command
+      ->add_option("--matching", options->matching,
+                   "Correspondences: nearest target point, or like (the nearest of the same "
+                   "primitive type, both clouds labelled); auto: like for mixed, else nearest")
+      ->check(CLI::IsMember({"auto", "nearest", "like"}))
+      ->capture_default_str();
   command->add_option("--max-iterations", options->max_iterations, "ICP iterations at most")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
@@ -229,12 +250,12 @@ Command addIcpCommand(CLI::App& app) {
       ->excludes(k);
   command
       ->add_option("--plane-ratio", options->classify.plane_ratio,
-                   "Mixed metric: a plane where l0 / l1 is below this (covariance eigenvalues)")
+                   "Primitives: a plane where l0 / l1 is below this (covariance eigenvalues)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   command
       ->add_option("--line-ratio", options->classify.line_ratio,
-                   "Mixed metric: a line where l1 / l2 is below this")
+                   "Primitives: a line where l1 / l2 is below this")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   command->add_option("--init", options->init, "Initial 4x4 T_target_source (text, row-major)");

@@ -25,6 +25,17 @@ enum class Metric {
 
 const char* toString(Metric metric);
 
+/// The mixed metric's weight of each term by the target primitive's type, applied on top of the
+/// correspondence weights. The default divides each term by its codimension (plane 1, line 2,
+/// point 3): under isotropic noise every term then has the same expected cost, so the few edge
+/// and corner terms do not pull harder than the planes around them (the README's basin sweep).
+/// All 1: each term its plain squared distance. Finite and >= 0.
+struct MixedWeights {
+  double plane = 1.0;
+  double line = 1.0 / 2.0;
+  double point = 1.0 / 3.0;
+};
+
 /// A drop-in pcl::registration::TransformationEstimation that returns the globally optimal rigid
 /// transform of the correspondences, with a certificate (Briales & Gonzalez-Jimenez, CVPR 2017).
 /// Inside ICP it is called once per iteration with the source already moved by the current
@@ -78,6 +89,9 @@ class TransformationEstimationCertified
     target_primitives_ = std::move(primitives);
   }
 
+  void setMixedWeights(const MixedWeights& weights) { mixed_weights_ = weights; }
+  const MixedWeights& mixedWeights() const { return mixed_weights_; }
+
   /// Weights (>= 0, finite) aligned with the correspondences of the following calls: the
   /// pcl::Correspondences entries, the index lists, or the points. Empty: all 1.
   void setWeights(std::vector<double> weights) { weights_ = std::move(weights); }
@@ -121,6 +135,7 @@ class TransformationEstimationCertified
   RegistrationSettings settings_;
   Metric metric_ = Metric::kDefault;
   std::shared_ptr<const std::vector<PointPrimitive>> target_primitives_;
+  MixedWeights mixed_weights_;
   std::vector<double> weights_;
   bool use_correspondence_weights_ = false;
   CertificateCallback callback_;

@@ -172,6 +172,14 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
         "mixed metric: " + std::to_string(target_primitives_ ? target_primitives_->size() : 0) +
         " target primitives for a target cloud of " + std::to_string(cloud_tgt.size()) + " points");
   }
+  if (used_metric == Metric::kMixed) {
+    const double type_weights[] = {mixed_weights_.plane, mixed_weights_.line, mixed_weights_.point};
+    for (const double weight : type_weights) {
+      if (!(std::isfinite(weight) && weight >= 0.0)) {
+        return reject("mixed weights must be finite and non-negative");
+      }
+    }
+  }
   if (!weights_.empty() && weights_.size() != count) {
     return reject("weights: " + std::to_string(weights_.size()) + " given for " +
                   std::to_string(count) + " correspondences");
@@ -211,6 +219,9 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
       const PointPrimitive& primitive = (*target_primitives_)[pair.target];
       term.type = primitive.type;
       term.direction = primitive.direction.template cast<double>();
+      term.weight *= term.type == PrimitiveType::kPlane  ? mixed_weights_.plane
+                     : term.type == PrimitiveType::kLine ? mixed_weights_.line
+                                                         : mixed_weights_.point;
     }
     const bool needs_direction = term.type != PrimitiveType::kPoint;
     const double squared_norm = term.direction.squaredNorm();  // floats: no overflow in double
