@@ -1,7 +1,10 @@
-// PCL's ICP with the certified estimator swapped in, on a small synthetic cloud.
+// PCL's ICP with the certified estimator swapped in, on a small synthetic cloud; then again with
+// like-to-like correspondences (each point matched to the nearest of its own primitive type).
 #include <pcl/point_types.h>
 #include <pcl/registration/icp.h>
 
+#include <certreg/pcl/correspondence_estimation_by_primitive.hpp>
+#include <certreg/pcl/primitives.hpp>
 #include <certreg/pcl/transformation_estimation_certified.hpp>
 #include <iostream>
 #include <random>
@@ -30,5 +33,18 @@ int main() {
   std::cout << "converged " << icp.hasConverged() << ", last step "
             << certreg::toString(estimator->lastCertificate().status) << "\n"
             << icp.getFinalTransformation() << "\n";
-  return icp.hasConverged() && estimator->lastCertificate().certified() ? 0 : 1;
+  const bool nearest_ok = icp.hasConverged() && estimator->lastCertificate().certified();
+
+  using Labels = std::vector<certreg::PointPrimitive>;
+  auto matching = std::make_shared<
+      certreg::CorrespondenceEstimationByPrimitive<pcl::PointXYZ, pcl::PointXYZ>>();
+  matching->setSourcePrimitives(
+      std::make_shared<const Labels>(certreg::classifyPrimitives(*source)));
+  matching->setTargetPrimitives(
+      std::make_shared<const Labels>(certreg::classifyPrimitives(*target)));
+  icp.setCorrespondenceEstimation(matching);
+  icp.align(aligned);
+  std::cout << "like-to-like: converged " << icp.hasConverged() << ", last step "
+            << certreg::toString(estimator->lastCertificate().status) << "\n";
+  return nearest_ok && icp.hasConverged() && estimator->lastCertificate().certified() ? 0 : 1;
 }
