@@ -56,8 +56,8 @@ Cloud moved(const Cloud& cloud, const Eigen::Isometry3d& T, double sigma, std::m
   std::normal_distribution<double> noise(0.0, sigma);
   Cloud out;
   for (const pcl::PointXYZ& p : cloud) {
-    const Eigen::Vector3d q = T * p.getVector3fMap().cast<double>() +
-                              Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    const Eigen::Vector3d q =
+        T * p.getVector3fMap().cast<double>() + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
     out.push_back(pcl::PointXYZ(static_cast<float>(q.x()), static_cast<float>(q.y()),
                                 static_cast<float>(q.z())));
   }
@@ -75,8 +75,8 @@ TEST(PclMixedMetric, SolvesTheCoresProblemOnTheSameTermsAndWeights) {
   ASSERT_GT(counts[static_cast<int>(PrimitiveType::kLine)], 100);
   ASSERT_GT(counts[static_cast<int>(PrimitiveType::kPlane)], 1000);
 
-  for (const MixedWeights& weights : {MixedWeights{}, MixedWeights{1.0, 1.0, 1.0},
-                                      MixedWeights{0.5, 3.0, 0.0}}) {
+  for (const MixedWeights& weights :
+       {MixedWeights{}, MixedWeights{1.0, 1.0, 1.0}, MixedWeights{0.5, 3.0, 0.0}}) {
     TransformationEstimationCertified<pcl::PointXYZ, pcl::PointXYZ, double> estimator;
     estimator.setMetric(Metric::kMixed);
     estimator.setTargetPrimitives(labels);
@@ -127,8 +127,7 @@ TEST(PclMixedMetric, NegativeOrNonFiniteWeightsGiveTheIdentityAndSayWhy) {
     Eigen::Matrix4d T = Eigen::Matrix4d::Zero();
     estimator.estimateRigidTransformation(source, target, T);
     EXPECT_EQ(estimator.lastCertificate().status, RegistrationStatus::kInvalidInput);
-    EXPECT_EQ(estimator.lastCertificate().reason,
-              "mixed weights must be finite and non-negative");
+    EXPECT_EQ(estimator.lastCertificate().reason, "mixed weights must be finite and non-negative");
     EXPECT_EQ(T, Eigen::Matrix4d::Identity());
   }
 }
@@ -173,39 +172,47 @@ pcl::index_t bruteForceNearest(const RandomLabelledClouds& clouds, const pcl::In
   return best;
 }
 
+using Matching = CorrespondenceEstimationByPrimitive<pcl::PointXYZ, pcl::PointXYZ>;
+
+// The clouds as the matching's input, with their labels when `labelled`.
+void setClouds(Matching& matching, const RandomLabelledClouds& clouds, bool labelled) {
+  matching.setInputSource(std::make_shared<const Cloud>(clouds.source));
+  matching.setInputTarget(std::make_shared<const Cloud>(clouds.target));
+  if (!labelled) return;
+  matching.setSourcePrimitives(std::make_shared<const Labels>(clouds.source_labels));
+  matching.setTargetPrimitives(std::make_shared<const Labels>(clouds.target_labels));
+}
+
 TEST(PclLikeToLikeCorrespondences, AreTheNearestTargetPointOfTheSameTypeByBruteForce) {
   std::mt19937_64 rng(7);
   const RandomLabelledClouds clouds = randomLabelledClouds(rng);
-  const auto source = std::make_shared<const Cloud>(clouds.source);
-  const auto target = std::make_shared<const Cloud>(clouds.target);
-  CorrespondenceEstimationByPrimitive<pcl::PointXYZ, pcl::PointXYZ> estimation;
-  estimation.setInputSource(source);
-  estimation.setInputTarget(target);
-  estimation.setSourcePrimitives(std::make_shared<const Labels>(clouds.source_labels));
-  estimation.setTargetPrimitives(std::make_shared<const Labels>(clouds.target_labels));
+  const Cloud& source = clouds.source;
+  const Cloud& target = clouds.target;
+  Matching estimation;
+  setClouds(estimation, clouds, true);
 
   // First all target points, then every other one through setIndicesTarget (the trees must be
   // rebuilt), each at two maximum distances.
-  pcl::Indices all_targets(target->size());
+  pcl::Indices all_targets(target.size());
   for (std::size_t j = 0; j < all_targets.size(); ++j) all_targets[j] = static_cast<int>(j);
   auto even_targets = std::make_shared<pcl::Indices>();
-  for (std::size_t j = 0; j < target->size(); j += 2) even_targets->push_back(static_cast<int>(j));
+  for (std::size_t j = 0; j < target.size(); j += 2) even_targets->push_back(static_cast<int>(j));
   for (const bool subset : {false, true}) {
     if (subset) estimation.setIndicesTarget(even_targets);
     const pcl::Indices& targets = subset ? *even_targets : all_targets;
     for (const double max_distance : {0.15, 10.0}) {
       pcl::Correspondences found;
       estimation.determineCorrespondences(found, max_distance);
-      std::vector<pcl::index_t> by_source(source->size(), -1);
+      std::vector<pcl::index_t> by_source(source.size(), -1);
       for (const pcl::Correspondence& c : found) {
         by_source[static_cast<std::size_t>(c.index_query)] = c.index_match;
         const float squared =
-            (source->at(c.index_query).getVector3fMap() - target->at(c.index_match).getVector3fMap())
+            (source.at(c.index_query).getVector3fMap() - target.at(c.index_match).getVector3fMap())
                 .squaredNorm();
         EXPECT_NEAR(c.distance, squared, 1e-6f);
       }
       std::size_t expected_count = 0;
-      for (std::size_t i = 0; i < source->size(); ++i) {
+      for (std::size_t i = 0; i < source.size(); ++i) {
         const pcl::index_t expected = bruteForceNearest(clouds, targets, i, max_distance);
         expected_count += expected >= 0 ? 1 : 0;
         EXPECT_EQ(by_source[i], expected) << "source " << i << ", max distance " << max_distance;
@@ -213,7 +220,7 @@ TEST(PclLikeToLikeCorrespondences, AreTheNearestTargetPointOfTheSameTypeByBruteF
       EXPECT_EQ(found.size(), expected_count);
       EXPECT_GT(expected_count, 0u);
       if (max_distance > 1.0) {
-        EXPECT_EQ(expected_count, source->size());
+        EXPECT_EQ(expected_count, source.size());
       }
     }
   }
@@ -222,11 +229,8 @@ TEST(PclLikeToLikeCorrespondences, AreTheNearestTargetPointOfTheSameTypeByBruteF
 TEST(PclLikeToLikeCorrespondences, ReciprocalOnesAreMutualNearestOfTheSameType) {
   std::mt19937_64 rng(8);
   const RandomLabelledClouds clouds = randomLabelledClouds(rng);
-  CorrespondenceEstimationByPrimitive<pcl::PointXYZ, pcl::PointXYZ> estimation;
-  estimation.setInputSource(std::make_shared<const Cloud>(clouds.source));
-  estimation.setInputTarget(std::make_shared<const Cloud>(clouds.target));
-  estimation.setSourcePrimitives(std::make_shared<const Labels>(clouds.source_labels));
-  estimation.setTargetPrimitives(std::make_shared<const Labels>(clouds.target_labels));
+  Matching estimation;
+  setClouds(estimation, clouds, true);
   pcl::Correspondences found;
   estimation.determineReciprocalCorrespondences(found, 10.0);
   pcl::Indices all_targets(clouds.target.size());
@@ -263,9 +267,8 @@ TEST(PclLikeToLikeCorrespondences, ReciprocalOnesAreMutualNearestOfTheSameType) 
 TEST(PclLikeToLikeCorrespondences, MissingOrMisalignedLabelsGiveNone) {
   std::mt19937_64 rng(9);
   const RandomLabelledClouds clouds = randomLabelledClouds(rng);
-  CorrespondenceEstimationByPrimitive<pcl::PointXYZ, pcl::PointXYZ> estimation;
-  estimation.setInputSource(std::make_shared<const Cloud>(clouds.source));
-  estimation.setInputTarget(std::make_shared<const Cloud>(clouds.target));
+  Matching estimation;
+  setClouds(estimation, clouds, false);
   pcl::Correspondences found(5);
   estimation.determineCorrespondences(found, 10.0);  // no labels at all
   EXPECT_TRUE(found.empty());
@@ -292,8 +295,7 @@ TEST(PclLikeToLikeCorrespondences, WorkInsideIcpAndRecoverTheNoiseFreePose) {
   // type is the source's (labels computed on each cloud differ at a few points whose
   // eigenvalue ratio lies on a threshold, corners at about 0.47 against 0.5).
   const auto source_types = std::make_shared<const Labels>(classifyPrimitives(*source));
-  auto matching =
-      std::make_shared<CorrespondenceEstimationByPrimitive<pcl::PointXYZ, pcl::PointXYZ>>();
+  auto matching = std::make_shared<Matching>();
   matching->setSourcePrimitives(source_types);
   matching->setTargetPrimitives(source_types);
   auto estimator =

@@ -39,7 +39,9 @@ class CorrespondenceEstimationByPrimitive
   using ConstPtr = std::shared_ptr<const CorrespondenceEstimationByPrimitive>;
   using Labels = std::shared_ptr<const std::vector<PointPrimitive>>;
 
-  CorrespondenceEstimationByPrimitive() { Base::corr_name_ = "CorrespondenceEstimationByPrimitive"; }
+  CorrespondenceEstimationByPrimitive() {
+    Base::corr_name_ = "CorrespondenceEstimationByPrimitive";
+  }
 
   void setSourcePrimitives(Labels primitives) { source_primitives_ = std::move(primitives); }
   void setTargetPrimitives(Labels primitives) {
@@ -48,10 +50,14 @@ class CorrespondenceEstimationByPrimitive
   }
 
   void determineCorrespondences(pcl::Correspondences& correspondences,
-                                double max_distance) override;
+                                double max_distance) override {
+    collect(correspondences, max_distance, false, "determineCorrespondences");
+  }
   /// Pairs that are each other's nearest point of their type.
   void determineReciprocalCorrespondences(pcl::Correspondences& correspondences,
-                                          double max_distance) override;
+                                          double max_distance) override {
+    collect(correspondences, max_distance, true, "determineReciprocalCorrespondences");
+  }
 
   typename Base::Ptr clone() const override {
     return std::make_shared<CorrespondenceEstimationByPrimitive>(*this);
@@ -66,6 +72,10 @@ class CorrespondenceEstimationByPrimitive
   // false (after a PCL_ERROR): no correspondences.
   bool prepare(const char* caller);
   void buildSourceTrees();
+  // Each source point with the nearest target point of its type within max_distance, when
+  // `reciprocal` only if that source point is the target point's nearest of the type too.
+  void collect(pcl::Correspondences& correspondences, double max_distance, bool reciprocal,
+               const char* caller);
   // The nearest target point of the source point's type, through the caller's buffers.
   bool nearestTarget(pcl::index_t source_index, pcl::Indices& found,
                      std::vector<float>& squared_distances) const;

@@ -39,9 +39,10 @@ inline bool indicesInRange(const pcl::IndicesConstPtr& indices, std::size_t size
   if (!indices) return true;
   for (const pcl::index_t index : *indices) {
     if (index < 0 || static_cast<std::size_t>(index) >= size) {
-      PCL_ERROR("[certreg::CorrespondenceEstimationByPrimitive::%s] %s index %d out of range "
-                "for a cloud of %zu points\n",
-                caller, which, static_cast<int>(index), size);
+      PCL_ERROR(
+          "[certreg::CorrespondenceEstimationByPrimitive::%s] %s index %d out of range "
+          "for a cloud of %zu points\n",
+          caller, which, static_cast<int>(index), size);
       return false;
     }
   }
@@ -60,9 +61,10 @@ bool CorrespondenceEstimationByPrimitive<PointSource, PointTarget, Scalar>::prep
   }
   const auto labels_match = [&](const Labels& labels, std::size_t size, const char* which) {
     if (labels && labels->size() == size) return true;
-    PCL_ERROR("[certreg::CorrespondenceEstimationByPrimitive::%s] %zu %s primitives for a %s "
-              "cloud of %zu points\n",
-              caller, labels ? labels->size() : std::size_t{0}, which, which, size);
+    PCL_ERROR(
+        "[certreg::CorrespondenceEstimationByPrimitive::%s] %zu %s primitives for a %s "
+        "cloud of %zu points\n",
+        caller, labels ? labels->size() : std::size_t{0}, which, which, size);
     return false;
   };
   if (!labels_match(source_primitives_, Base::input_->size(), "source") ||
@@ -98,34 +100,12 @@ bool CorrespondenceEstimationByPrimitive<PointSource, PointTarget, Scalar>::near
 }
 
 template <typename PointSource, typename PointTarget, typename Scalar>
-void CorrespondenceEstimationByPrimitive<PointSource, PointTarget, Scalar>::
-    determineCorrespondences(pcl::Correspondences& correspondences, double max_distance) {
+void CorrespondenceEstimationByPrimitive<PointSource, PointTarget, Scalar>::collect(
+    pcl::Correspondences& correspondences, double max_distance, bool reciprocal,
+    const char* caller) {
   correspondences.clear();
-  if (!prepare("determineCorrespondences") || !pcl::PCLBase<PointSource>::initCompute()) return;
-  const double max_squared_distance = max_distance * max_distance;
-  pcl::Indices found(1);
-  std::vector<float> squared_distances(1);
-  correspondences.reserve(Base::indices_->size());
-  for (const pcl::index_t source_index : *Base::indices_) {
-    if (!nearestTarget(source_index, found, squared_distances) ||
-        squared_distances[0] > max_squared_distance) {
-      continue;
-    }
-    correspondences.emplace_back(source_index, found[0], squared_distances[0]);
-  }
-  Base::deinitCompute();
-}
-
-template <typename PointSource, typename PointTarget, typename Scalar>
-void CorrespondenceEstimationByPrimitive<PointSource, PointTarget, Scalar>::
-    determineReciprocalCorrespondences(pcl::Correspondences& correspondences,
-                                       double max_distance) {
-  correspondences.clear();
-  if (!prepare("determineReciprocalCorrespondences") ||
-      !pcl::PCLBase<PointSource>::initCompute()) {
-    return;
-  }
-  buildSourceTrees();
+  if (!prepare(caller) || !pcl::PCLBase<PointSource>::initCompute()) return;
+  if (reciprocal) buildSourceTrees();
   const double max_squared_distance = max_distance * max_distance;
   pcl::Indices found(1);
   pcl::Indices back(1);
@@ -137,13 +117,15 @@ void CorrespondenceEstimationByPrimitive<PointSource, PointTarget, Scalar>::
         squared_distances[0] > max_squared_distance) {
       continue;
     }
-    // The target point found has the source point's type, so its source tree exists.
-    const auto type =
-        static_cast<std::size_t>((*target_primitives_)[static_cast<std::size_t>(found[0])].type);
-    const PointTarget& target = (*Base::target_)[static_cast<std::size_t>(found[0])];
-    if (source_trees_[type]->nearestKSearch(target, 1, back, back_squared_distances) < 1 ||
-        back[0] != source_index) {
-      continue;
+    if (reciprocal) {
+      // The target point found has the source point's type, so that type's source tree exists.
+      const auto type =
+          static_cast<std::size_t>((*target_primitives_)[static_cast<std::size_t>(found[0])].type);
+      const PointTarget& target = (*Base::target_)[static_cast<std::size_t>(found[0])];
+      if (source_trees_[type]->nearestKSearch(target, 1, back, back_squared_distances) < 1 ||
+          back[0] != source_index) {
+        continue;
+      }
     }
     correspondences.emplace_back(source_index, found[0], squared_distances[0]);
   }
