@@ -12,7 +12,9 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <string>
 
+#include "certreg/pcl/correspondence_estimation_by_primitive.hpp"
 #include "certreg/pcl/primitives.hpp"
 #include "certreg/pcl/transformation_estimation_certified.hpp"
 #include "certreg/scene.hpp"
@@ -223,8 +225,10 @@ BENCHMARK(BM_Icp_CertifiedPointToPlane)->Unit(benchmark::kMillisecond)->Iteratio
 BENCHMARK(BM_Icp_PclPointToPlaneLLS)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 // Basin of convergence on both layouts (`certreg scene --spacing 0.35 --layout blocks|street`):
-// ICP from the true pose rotated by `angle` degrees about a random axis, 40 axes per angle; a
-// success ends within 0.5 degrees and 10 cm of the truth. Counters: success rate per metric.
+// ICP from the true pose rotated by `angle` degrees about a random axis, 100 axes per angle; a
+// success ends within 0.5 degrees and 10 cm of the truth. Counters: success rate per metric,
+// with PCL's nearest-neighbour correspondences and with like-to-like ones (both clouds labelled
+// by classifyPrimitives).
 void BM_InitialRotationSweep(benchmark::State& state) {
   const auto layout = static_cast<certreg::SceneLayout>(state.range(0));
   Eigen::Isometry3d truth;
@@ -237,14 +241,23 @@ void BM_InitialRotationSweep(benchmark::State& state) {
   normals.compute(*target);
   certreg::ClassifySettings classify;
   classify.k_neighbours = 15;
-  const std::vector<certreg::PointPrimitive> labels =
-      certreg::classifyPrimitives(*target, classify);
-  const auto primitives = std::make_shared<const std::vector<certreg::PointPrimitive>>(labels);
+  const auto target_labels = std::make_shared<const std::vector<certreg::PointPrimitive>>(
+      certreg::classifyPrimitives(*target, classify));
+  const auto source_labels = std::make_shared<const std::vector<certreg::PointPrimitive>>(
+      certreg::classifyPrimitives(*source, classify));
   const double angle = static_cast<double>(state.range(1)) * M_PI / 180.0;
-  constexpr int kTrials = 40;
-  const certreg::Metric metrics[] = {certreg::Metric::kPointToPoint, certreg::Metric::kPointToPlane,
-                                     certreg::Metric::kMixed};
-  int successes[3] = {0, 0, 0};
+  constexpr int kTrials = 100;
+  struct Variant {
+    const char* counter;
+    certreg::Metric metric;
+    bool like_to_like;
+  };
+  const Variant variants[] = {{"point_success", certreg::Metric::kPointToPoint, false},
+                              {"plane_success", certreg::Metric::kPointToPlane, false},
+                              {"mixed_success", certreg::Metric::kMixed, false},
+                              {"plane_like_success", certreg::Metric::kPointToPlane, true},
+                              {"mixed_like_success", certreg::Metric::kMixed, true}};
+  std::map<std::string, int> successes;
   for (auto _ : state) {
     std::mt19937_64 axes(static_cast<std::uint64_t>(state.range(1)));
     std::normal_distribution<double> normal;
@@ -253,14 +266,21 @@ void BM_InitialRotationSweep(benchmark::State& state) {
           Eigen::Vector3d(normal(axes), normal(axes), normal(axes)).normalized();
       const Eigen::Matrix4f guess =
           (Eigen::Isometry3d(Eigen::AngleAxisd(angle, axis)) * truth).matrix().cast<float>();
-      for (int k = 0; k < 3; ++k) {
+      for (const Variant& variant : variants) {
         auto estimator =
             std::make_shared<certreg::TransformationEstimationCertified<Point, Point>>();
-        estimator->setMetric(metrics[k]);
-        estimator->setTargetPrimitives(primitives);
+        estimator->setMetric(variant.metric);
+        estimator->setTargetPrimitives(target_labels);
         pcl::IterativeClosestPoint<Point, Point> icp;
         icp.setInputSource(source);
         icp.setInputTarget(target);
+        if (variant.like_to_like) {
+          auto matching =
+              std::make_shared<certreg::CorrespondenceEstimationByPrimitive<Point, Point>>();
+          matching->setSourcePrimitives(source_labels);
+          matching->setTargetPrimitives(target_labels);
+          icp.setCorrespondenceEstimation(matching);
+        }
         icp.setMaximumIterations(60);
         icp.setMaxCorrespondenceDistance(1.0);
         icp.setTransformationEpsilon(1e-8);
@@ -271,16 +291,19 @@ void BM_InitialRotationSweep(benchmark::State& state) {
         const Eigen::AngleAxisd error(
             Eigen::Matrix3d(truth.linear().transpose() * T.topLeftCorner<3, 3>()));
         const double translation_error = (T.topRightCorner<3, 1>() - truth.translation()).norm();
-        if (error.angle() < 0.5 * M_PI / 180.0 && translation_error < 0.1) ++successes[k];
+        successes[variant.counter] +=
+            error.angle() < 0.5 * M_PI / 180.0 && translation_error < 0.1 ? 1 : 0;
       }
     }
   }
   state.SetLabel(certreg::toString(layout));
-  state.counters["point_success"] = successes[0] / static_cast<double>(kTrials);
-  state.counters["plane_success"] = successes[1] / static_cast<double>(kTrials);
-  state.counters["mixed_success"] = successes[2] / static_cast<double>(kTrials);
+  for (const auto& [counter, count] : successes) {
+    state.counters[counter] = count / static_cast<double>(kTrials);
+  }
   int counts[3] = {0, 0, 0};
-  for (const certreg::PointPrimitive& label : labels) ++counts[static_cast<int>(label.type)];
+  for (const certreg::PointPrimitive& label : *target_labels) {
+    ++counts[static_cast<int>(label.type)];
+  }
   state.counters["target_points"] = counts[0];
   state.counters["target_lines"] = counts[1];
   state.counters["target_planes"] = counts[2];
