@@ -298,6 +298,7 @@ TEST(CliIcp, MixedMetricMatchesLikeToLikeByDefaultAndNearestOnRequest) {
     EXPECT_EQ(run.out.find("source primitives:") != std::string::npos, like) << run.out;
     EXPECT_NE(run.out.find("target primitives:"), std::string::npos) << run.out;
     const nlohmann::json result = nlohmann::json::parse(lastLine(run.out));
+    EXPECT_EQ(result["matching"], like ? "like" : "nearest");
     EXPECT_EQ(result["certified_steps"], result["iterations"]) << matching;
     EXPECT_LT(result["rotation_error_deg"].get<double>(), 0.05) << matching;
     EXPECT_LT(result["translation_error"].get<double>(), 0.01) << matching;

@@ -201,6 +201,7 @@ int runIcp(const IcpOptions& options) {
                           {"iterations", iteration},
                           {"fitness", fitness},
                           {"certified_steps", certified_steps},
+                          {"matching", like_to_like ? "like" : "nearest"},
                           {"final_certificate", certificateJson(estimator->lastCertificate())}};
     if (truth) {
       out["rotation_error_deg"] =
