@@ -291,7 +291,8 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
   w.S = eta * Matrix::Identity(n, n);
   w.y.setZero();
   if (problem.start_X.rows() == n && problem.start_X.cols() == n && problem.start_y.size() == m &&
-      problem.start_X.allFinite() && problem.start_y.allFinite()) {
+      problem.start_X.allFinite() && problem.start_y.allFinite() &&
+      problem.start_X == problem.start_X.transpose()) {
     w.applyAdjoint(problem.start_y, w.Rd);
     w.T1 = C - w.Rd;
     w.T2 = problem.start_X;

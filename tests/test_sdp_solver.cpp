@@ -208,6 +208,9 @@ TEST(SdpSolver, StartsFromAValidStartAndIgnoresAnInvalidOne) {
   problem.start_y(0) = -6.0;
   problem.start_X(0, 0) = -1.0;  // X not positive definite
   EXPECT_EQ(solver.solve(problem).X, default_start.X);
+  problem.start_X = Eigen::MatrixXd::Identity(5, 5) / 5.0;
+  problem.start_X(0, 1) = 0.05;  // not symmetric (its lower triangle alone is a valid start)
+  EXPECT_EQ(solver.solve(problem).X, default_start.X);
   problem.start_X = Eigen::MatrixXd::Identity(4, 4);  // wrong size
   EXPECT_EQ(solver.solve(problem).X, default_start.X);
 }

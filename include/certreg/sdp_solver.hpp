@@ -32,7 +32,8 @@ struct SdpProblem {
   std::vector<SparseSymmetricMatrix> A;
   Eigen::VectorXd b;
   /// Optional start (X, y), for example a strictly feasible point the problem's author knows.
-  /// Used when its sizes match and both X and C - sum_k y_k A_k are positive definite;
+  /// Used when its sizes match, X is symmetric and both X and C - sum_k y_k A_k are positive
+  /// definite (the factorisation reads one triangle only, so symmetry is checked apart);
   /// otherwise (or when empty) the solver starts from scaled identities.
   Eigen::MatrixXd start_X;
   Eigen::VectorXd start_y;
