@@ -3,9 +3,12 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <Eigen/QR>
+#include <algorithm>
 #include <random>
 
+#include "certreg/quadratic_form.hpp"
 #include "certreg/relaxation.hpp"
+#include "certreg/sdp_solver.hpp"
 #include "certreg/synthetic.hpp"
 
 namespace certreg {
@@ -145,6 +148,36 @@ TEST(Relaxation, CarriesAStrictlyFeasibleStart) {
     EXPECT_NEAR((shift - tau * Eigen::MatrixXd::Identity(10, 10)).norm(), 0.0, 1e-12 * tau);
     EXPECT_GT(problem.start_X.ldlt().vectorD().minCoeff(), 0.0);
   }
+}
+
+TEST(Relaxation, SolverReachesItsDefaultToleranceOnRegistrationSdps) {
+  // Near the optimum X tends to rank one and the Schur complement needs a shift; the solver's
+  // default tolerance (1e-10) must still be reached on nearly all registration SDPs. Without the
+  // refinement of the shifted Newton step, 21 of these 60 stall (none with it).
+  std::mt19937_64 rng(7);
+  const double sigmas[] = {0.0, 0.01, 0.1, 1.0, 10.0, 100.0, 1000.0};
+  SdpSolver solver;
+  const int problems = 60;
+  int optimal = 0;
+  for (int i = 0; i < problems; ++i) {
+    SyntheticSettings settings;
+    settings.mix = randomMix(7 + i % 9, rng);
+    settings.sigma = sigmas[i % 7];
+    const MarginalForm marginal = marginalizeTranslation(
+        buildQuadraticForm(generateProblem(settings, rng).correspondences), 1e-10);
+    const SdpSolution solution = solver.solve(
+        buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened));
+    if (solution.status == SdpStatus::kOptimal) {
+      ++optimal;
+      continue;
+    }
+    EXPECT_EQ(solution.status, SdpStatus::kStalled) << "problem " << i;
+    EXPECT_LE(std::max({solution.relative_gap, solution.primal_infeasibility,
+                        solution.dual_infeasibility}),
+              1e-6)
+        << "problem " << i;
+  }
+  EXPECT_GE(optimal, 57) << optimal;
 }
 
 }  // namespace
