@@ -460,11 +460,15 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     w.dX_aff = w.dX;
     w.dS_aff = w.dS;
     direction(sigma * mu, true);
-    const double alpha_p = w.stepLength(w.U_X, w.dX, settings.step_fraction);
-    const double alpha_d = w.stepLength(w.U_S, w.dS, settings.step_fraction);
+    double alpha_p = w.stepLength(w.U_X, w.dX, settings.step_fraction);
+    double alpha_d = w.stepLength(w.U_S, w.dS, settings.step_fraction);
     if (!std::isfinite(alpha_p) || !std::isfinite(alpha_d)) {
       return finish(SdpStatus::kNumericalFailure, iteration, true);
     }
+    // Near the optimum a full dual step beside a shortened primal one drives the small
+    // eigenvalues of S below mu / lambda(X), and the next primal steps shorten further: there
+    // both take the shorter step.
+    if (relative_gap < settings.equal_steps_gap) alpha_p = alpha_d = std::min(alpha_p, alpha_d);
     previous_alpha_p = alpha_p;
     previous_alpha_d = alpha_d;
     w.X += alpha_p * w.dX;

@@ -5,6 +5,7 @@
 #include <Eigen/QR>
 #include <algorithm>
 #include <random>
+#include <vector>
 
 #include "certreg/quadratic_form.hpp"
 #include "certreg/relaxation.hpp"
@@ -150,34 +151,41 @@ TEST(Relaxation, CarriesAStrictlyFeasibleStart) {
   }
 }
 
-TEST(Relaxation, SolverReachesItsDefaultToleranceOnRegistrationSdps) {
-  // Near the optimum X tends to rank one and the Schur complement needs a shift; the solver's
-  // default tolerance (1e-10) must still be reached on nearly all registration SDPs. Without the
-  // refinement of the shifted Newton step, 21 of these 60 stall (none with it).
+TEST(Relaxation, SolverReachesTightTolerancesOnRegistrationSdps) {
+  // Near the optimum X tends to rank one, the Schur complement needs a shift and the step
+  // lengths shorten; the solver's default tolerance (1e-10) and 1e-11 must still be reached on
+  // nearly all registration SDPs. Of these 60, without the refinement of the shifted Newton
+  // step and without equal steps near the optimum, 21 stall at 1e-10 and 43 at 1e-11; with the
+  // refinement alone, 0 and 21; with both, 0 and 1.
   std::mt19937_64 rng(7);
   const double sigmas[] = {0.0, 0.01, 0.1, 1.0, 10.0, 100.0, 1000.0};
-  SdpSolver solver;
-  const int problems = 60;
-  int optimal = 0;
-  for (int i = 0; i < problems; ++i) {
+  std::vector<SdpProblem> problems;
+  for (int i = 0; i < 60; ++i) {
     SyntheticSettings settings;
     settings.mix = randomMix(7 + i % 9, rng);
     settings.sigma = sigmas[i % 7];
     const MarginalForm marginal = marginalizeTranslation(
         buildQuadraticForm(generateProblem(settings, rng).correspondences), 1e-10);
-    const SdpSolution solution = solver.solve(
+    problems.push_back(
         buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened));
-    if (solution.status == SdpStatus::kOptimal) {
-      ++optimal;
-      continue;
-    }
-    EXPECT_EQ(solution.status, SdpStatus::kStalled) << "problem " << i;
-    EXPECT_LE(std::max({solution.relative_gap, solution.primal_infeasibility,
-                        solution.dual_infeasibility}),
-              1e-6)
-        << "problem " << i;
   }
-  EXPECT_GE(optimal, 57) << optimal;
+  for (double tolerance : {SdpSettings().gap_tolerance, 1e-11}) {
+    SdpSolver solver(SdpSettings{tolerance, tolerance});
+    int optimal = 0;
+    for (std::size_t i = 0; i < problems.size(); ++i) {
+      const SdpSolution solution = solver.solve(problems[i]);
+      if (solution.status == SdpStatus::kOptimal) {
+        ++optimal;
+        continue;
+      }
+      EXPECT_EQ(solution.status, SdpStatus::kStalled) << "problem " << i;
+      EXPECT_LE(std::max({solution.relative_gap, solution.primal_infeasibility,
+                          solution.dual_infeasibility}),
+                1e-6)
+          << "problem " << i;
+    }
+    EXPECT_GE(optimal, 57) << "tolerance " << tolerance << ": " << optimal;
+  }
 }
 
 }  // namespace
