@@ -404,15 +404,18 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
   }
   result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
 
-  // Not unique: Z has a second null direction and another rotation reaches the optimal cost
-  // within the certificate's tolerance. A second null direction alone is not enough: strict
-  // complementarity may fail at a unique optimum, and noise-free problems have many. When the
-  // search finds a cheaper rotation instead (a loose relaxation), that one is the pose.
+  // Not unique: another rotation reaches the optimal cost within the certificate's tolerance.
+  // Searched for when Z has a second null direction (alone not enough: strict complementarity
+  // may fail at a unique optimum, and noise-free problems have many), and when the bound does
+  // not certify: at two tied minima Z* has two null directions, but an SDP solved to 1e-9 may
+  // leave the second eigenvalue above the tolerance. When the search finds a cheaper rotation
+  // instead (a loose relaxation), that one is the pose.
   const double cost_tolerance = std::max(settings_.certify_relative_gap * static_cast<double>(cost),
                                          settings_.certify_absolute_gap);
+  const bool second_null_direction = bound.second_eigenvalue <= settings_.degeneracy_tolerance;
   bool rotation_unique = true;
   if (settings_.check_uniqueness && std::isfinite(static_cast<double>(bound.value)) &&
-      bound.second_eigenvalue <= settings_.degeneracy_tolerance) {
+      (second_null_direction || !certifies(bound))) {
     if (const auto other =
             cheapestDistinctRotation(Q, result.R_target_source, settings_.refinement_iterations)) {
       const long double other_cost = evaluateExtended(Q, *other);
@@ -435,7 +438,9 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
                                     : (gap > 0.0L ? std::numeric_limits<double>::infinity() : 0.0);
   if (!rotation_unique) {
     return finish(RegistrationStatus::kDegenerate,
-                  "rotation not unique: second eigenvalue of Z is about zero");
+                  second_null_direction
+                      ? "rotation not unique: second eigenvalue of Z is about zero"
+                      : "rotation not unique: a distinct rotation reaches the same cost");
   }
   if (certifies(bound)) return finish(RegistrationStatus::kCertified, "");
   const bool solver_failed = solution.status == SdpStatus::kNumericalFailure ||

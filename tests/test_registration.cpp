@@ -133,6 +133,40 @@ TEST(Registration, ParallelPlanesAreDegenerate) {
   EXPECT_EQ(result.message(), "translation not observable");
 }
 
+TEST(Registration, TiedMinimaAreDegenerateWhenTheSecondEigenvalueIsNotSmall) {
+  // Two points and a plane (m_hat 7, sigma 10: `certreg eval` seed 1, the severe-noise trial
+  // 21) whose two best rotations, 1.57 degrees apart, cost the same to 1e-14 relative. Z* has
+  // two null directions, but the SDP solved to 1e-9 leaves the second eigenvalue at 5e-7 ||Q||,
+  // above the degeneracy tolerance, and the bound 5e-7 short: the search for a distinct
+  // rotation runs because the bound does not certify.
+  const std::vector<Correspondence> correspondences = {
+      Correspondence::pointToPoint({-12.680912555948572, -17.723590139711039, 24.633492895475303},
+                                   {1.780842447977431, 6.9265762925622987, 6.9107298824035635}),
+      Correspondence::pointToPoint(
+          {-11.897013263667247, -6.299269740198973, 23.243426344906098},
+          {-5.272583987060548, -0.65634945175562009, 0.015921886923073725}),
+      Correspondence::pointToPlane(
+          {14.126051645094435, -10.304197432127923, 11.981912874533668},
+          {2.3205005901044129, 8.0564868822724183, 0.83927773146875273},
+          {0.50029341907667702, 0.81998396968114395, 0.27808772769491474})};
+  const RegistrationResult result = solve(correspondences);
+  EXPECT_EQ(result.status, RegistrationStatus::kDegenerate);
+  EXPECT_EQ(result.message(), "rotation not unique: a distinct rotation reaches the same cost");
+  std::mt19937_64 rng(5);
+  const std::vector<oracle::LocalMinimum> minima =
+      oracle::multiStartLocalSearch(correspondences, 100, rng);
+  ASSERT_FALSE(minima.empty());
+  EXPECT_LE(result.cost, minima.front().cost * (1.0 + 1e-9));
+  int tied = 0;
+  for (const oracle::LocalMinimum& minimum : minima) {
+    if (geodesicAngle(minimum.R, result.R_target_source) > kDegree &&
+        minimum.cost <= result.cost * (1.0 + 1e-9)) {
+      ++tied;
+    }
+  }
+  EXPECT_GE(tied, 1);
+}
+
 TEST(Registration, StreetPlanesLeaveTheStreetDirectionToThePosts) {
   // The street layout: ground and facades (normals z and +-y) fix all but x; the lamp posts
   // (points with the placeholder normal x), as lines along z, fix x too.

@@ -41,9 +41,10 @@ struct RegistrationSettings {
   /// The translation is not observable when lambda_min(M_tt) <= this * lambda_max(M_tt).
   double translation_tolerance = 1e-10;
   int refinement_iterations = 30;  // Newton steps on SO(3)
-  /// When lambda_2(Z) is about zero, search 24 local minima for a distinct rotation: one of equal
-  /// cost makes the result `degenerate`, a cheaper one (loose relaxation) becomes the pose. Off,
-  /// the pose is the relaxation's own, refined locally (the paper's baseline behaviour).
+  /// When lambda_2(Z) is about zero or the bound does not certify, search 24 local minima for a
+  /// distinct rotation: one of equal cost makes the result `degenerate`, a cheaper one (loose
+  /// relaxation) becomes the pose. Off, the pose is the relaxation's own, refined locally (the
+  /// paper's baseline behaviour).
   bool check_uniqueness = true;
 };
 
