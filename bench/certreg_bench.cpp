@@ -66,11 +66,13 @@ void BM_SdpSolve_certreg(benchmark::State& state) {
 BENCHMARK(BM_SdpSolve_certreg)->Apply(sdpArgs);
 
 #ifdef CERTREG_HAVE_SDPA
-// SDPA's objectives in our sign convention, and whether it reached its optimal phase.
+// SDPA's objectives in our sign convention, whether it reached its optimal phase, and its
+// iterations.
 struct SdpaResult {
   double primal_objective;  // ours: <C, X>
   double dual_objective;    // ours: b^T y
   bool optimal;             // phase pdOPT
+  int iterations;
 };
 
 // The same SDP through SDPA: its dual form is our primal (F0 = -C, F_k = A_k, c = b), from
@@ -118,7 +120,7 @@ SdpaResult solveWithSdpa(const SdpProblem& problem, double tolerance) {
   sdpa.initializeSolve();
   sdpa.solve();
   const SdpaResult result{-sdpa.getDualObj(), -sdpa.getPrimalObj(),
-                          sdpa.getPhaseValue() == SDPA::pdOPT};
+                          sdpa.getPhaseValue() == SDPA::pdOPT, sdpa.getIteration()};
   sdpa.terminate();
   return result;
 }
@@ -137,17 +139,20 @@ void BM_SdpSolve_SDPA(benchmark::State& state) {
   double worst = 0.0;
   int sdpa_optimal = 0;
   int inside = 0;
+  int iterations = 0;
   for (const SdpProblem& problem : problems) {
     const double ours = solver.solve(problem).primal_objective;
     const SdpaResult sdpa = solveWithSdpa(problem, tolerance);
     worst = std::max(worst, std::abs(ours - sdpa.primal_objective));
     sdpa_optimal += sdpa.optimal ? 1 : 0;
+    iterations += sdpa.iterations;
     inside += (sdpa.dual_objective <= ours && ours <= sdpa.primal_objective) ? 1 : 0;
   }
   state.counters["max_objective_difference"] = worst;
   state.counters["sdpa_optimal_phase"] = sdpa_optimal;
   state.counters["ours_within_sdpa_interval"] = inside;
   state.counters["sdps"] = static_cast<double>(problems.size());
+  state.counters["mean_iterations"] = iterations / static_cast<double>(problems.size());
 }
 BENCHMARK(BM_SdpSolve_SDPA)->Apply(sdpArgs);
 #endif
