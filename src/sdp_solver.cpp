@@ -111,13 +111,20 @@ struct Iterates {
 
   // H_kl = trace(A_k X A_l S^-1) = <A_k, B_l> with B_l = X A_l S^-1 = sum over the nonzeros
   // A_l(r, s) of A_l(r, s) X(:, r) S^-1(s, :), one column of B_l at a time (a multiple of
-  // X(:, r) per nonzero). H is symmetric: only k >= l is gathered.
+  // X(:, r) per nonzero). H is symmetric: only k >= l is gathered. At a fixed size the column
+  // is summed in a local vector, which stays in registers (4% of a solve); at a dynamic size
+  // in B itself, since a local vector would allocate.
   void formSchurComplement() {
     for (int l = 0; l < m_; ++l) {
       for (int j = 0; j < n_; ++j) {
-        work.setZero();
-        for (const FullEntry& e : full[l]) work += (e.value * S_inv(e.col, j)) * X.col(e.row);
-        B.col(j) = work;
+        if constexpr (N == Eigen::Dynamic) {
+          B.col(j).setZero();
+          for (const FullEntry& e : full[l]) B.col(j) += (e.value * S_inv(e.col, j)) * X.col(e.row);
+        } else {
+          Vector column = Vector::Zero();
+          for (const FullEntry& e : full[l]) column += (e.value * S_inv(e.col, j)) * X.col(e.row);
+          B.col(j) = column;
+        }
       }
       for (int k = l; k < m_; ++k) {
         double sum = 0.0;
