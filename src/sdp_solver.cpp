@@ -117,12 +117,15 @@ struct Iterates {
   void formSchurComplement() {
     for (int l = 0; l < m_; ++l) {
       for (int j = 0; j < n_; ++j) {
-        if constexpr (N == Eigen::Dynamic) {
-          B.col(j).setZero();
-          for (const FullEntry& e : full[l]) B.col(j) += (e.value * S_inv(e.col, j)) * X.col(e.row);
-        } else {
-          Vector column = Vector::Zero();
+        auto sumColumn = [&](auto&& column) {
+          column.setZero();
           for (const FullEntry& e : full[l]) column += (e.value * S_inv(e.col, j)) * X.col(e.row);
+        };
+        if constexpr (N == Eigen::Dynamic) {
+          sumColumn(B.col(j));
+        } else {
+          Vector column;
+          sumColumn(column);
           B.col(j) = column;
         }
       }
