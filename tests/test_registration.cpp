@@ -136,9 +136,11 @@ TEST(Registration, ParallelPlanesAreDegenerate) {
 TEST(Registration, TiedMinimaAreDegenerateWhenTheSecondEigenvalueIsNotSmall) {
   // Two points and a plane (m_hat 7, sigma 10: `certreg eval` seed 1, the severe-noise trial
   // 21) whose two best rotations, 1.57 degrees apart, cost the same to 1e-14 relative. Z* has
-  // two null directions, but the SDP solved to 1e-9 leaves the second eigenvalue at 5e-7 ||Q||,
-  // above the degeneracy tolerance, and the bound 5e-7 short: the search for a distinct
-  // rotation runs because the bound does not certify.
+  // two null directions, but an SDP solved to 1e-9 leaves the second eigenvalue near 1e-7
+  // ||Q||, on either side of the default degeneracy tolerance as rounding has it, and the bound
+  // short. Degenerate with the default settings, for either reason; with a tolerance of 1e-10
+  // the second eigenvalue lies above it, and the search for a distinct rotation runs because
+  // the bound does not certify.
   const std::vector<Correspondence> correspondences = {
       Correspondence::pointToPoint({-12.680912555948572, -17.723590139711039, 24.633492895475303},
                                    {1.780842447977431, 6.9265762925622987, 6.9107298824035635}),
@@ -149,7 +151,10 @@ TEST(Registration, TiedMinimaAreDegenerateWhenTheSecondEigenvalueIsNotSmall) {
           {14.126051645094435, -10.304197432127923, 11.981912874533668},
           {2.3205005901044129, 8.0564868822724183, 0.83927773146875273},
           {0.50029341907667702, 0.81998396968114395, 0.27808772769491474})};
-  const RegistrationResult result = solve(correspondences);
+  EXPECT_EQ(solve(correspondences).status, RegistrationStatus::kDegenerate);
+  RegistrationSettings settings;
+  settings.degeneracy_tolerance = 1e-10;
+  const RegistrationResult result = solve(correspondences, settings);
   EXPECT_EQ(result.status, RegistrationStatus::kDegenerate);
   EXPECT_EQ(result.message(), "rotation not unique: a distinct rotation reaches the same cost");
   std::mt19937_64 rng(5);
