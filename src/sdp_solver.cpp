@@ -482,6 +482,10 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     };
 
     // Predictor (sigma = 0), then Mehrotra's centring sigma = (mu_aff / mu)^3 with the corrector.
+    // Near the optimum the steps of registration SDPs stop at about 0.87 of the way to the
+    // boundary, held there by poorly centred iterates (lambda(X S) / mu from 0.03 to 5), not by
+    // sigma: there sigma = mu_aff / mu, more centring, gains more per step (on 400 random
+    // registration SDPs 0.6 iterations fewer to 1e-9 and 1e-10, 0.04 more to 1e-4).
     // mu_aff is evaluated at the previous iteration's step lengths (without the step fraction)
     // rather than at the predictor's own: two eigenvalue bounds fewer per iteration, which
     // costs no iteration at moderate accuracy and about one at 1e-9 (certreg_bench).
@@ -490,7 +494,8 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     const double alpha_d_aff = std::min(1.0, previous_alpha_d / settings.step_fraction);
     const double mu_aff =
         (w.X + alpha_p_aff * w.dX).cwiseProduct(w.S + alpha_d_aff * w.dS).sum() / n;
-    const double sigma = std::clamp(std::pow(mu_aff / mu, 3.0), 0.0, 1.0);
+    const double centring_power = relative_gap < settings.linear_centring_gap ? 1.0 : 3.0;
+    const double sigma = std::clamp(std::pow(mu_aff / mu, centring_power), 0.0, 1.0);
     w.dX_aff = w.dX;
     w.dS_aff = w.dS;
     direction(sigma * mu, true);

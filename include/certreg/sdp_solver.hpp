@@ -43,10 +43,11 @@ struct SdpSettings {
   double gap_tolerance = 1e-10;          // |pobj - dobj| / (1 + |pobj| + |dobj|)
   double feasibility_tolerance = 1e-10;  // relative primal and dual residuals
   int max_iterations = 60;
-  double step_fraction = 0.98;       // fraction of the step to the boundary of the cone
-  double equal_steps_gap = 1e-3;     // below this relative gap, primal and dual steps are equal
-  int stall_iterations = 8;          // iterations without a 10% gain before giving up
-  double infeasibility_ratio = 1e8;  // ray detection threshold for infeasibility
+  double step_fraction = 0.98;        // fraction of the step to the boundary of the cone
+  double equal_steps_gap = 1e-3;      // below this relative gap, primal and dual steps are equal
+  double linear_centring_gap = 1e-3;  // below it, Mehrotra's sigma = mu_aff / mu, not its cube
+  int stall_iterations = 8;           // iterations without a 10% gain before giving up
+  double infeasibility_ratio = 1e8;   // ray detection threshold for infeasibility
 };
 
 enum class SdpStatus {
