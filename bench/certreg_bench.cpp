@@ -17,7 +17,7 @@ namespace {
 using namespace certreg;
 
 // The normalised relaxation SDPs of random problems (m_hat 7 to 15, sigma 0.1 to 1), with the
-// relaxation's strictly feasible start (as the registration's first pass solves them) or
+// relaxation's start (as the registration's first pass solves them) or
 // without it (the solvers' default starts, as its later passes).
 std::vector<SdpProblem> registrationSdps(bool with_start) {
   std::mt19937_64 rng(2017);

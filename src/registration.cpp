@@ -294,11 +294,11 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   const Matrix10d Q = marginal.Q / scale;
 
   // Relaxation and SDP (D), in passes until one certifies. First to the looser tolerance from
-  // the relaxation's strictly feasible start: polishing usually closes the gap from there (and
-  // that start saves about one iteration in six). Then the same from the solver's default
-  // start, and last to the full accuracy from the default start: on hard problems (near
-  // collinear points, certreg soak) each of these certifies some that the others do not.
-  // Without a looser first tolerance, one pass from the feasible start.
+  // the relaxation's start: polishing usually closes the gap from there (and that start saves
+  // about one iteration in four). Then the same from the solver's default start, and last to
+  // the full accuracy from the default start: on hard problems (near collinear points, certreg
+  // soak) each of these certifies some that the others do not. Without a looser first
+  // tolerance, one pass from the relaxation's start.
   SdpProblem problem = buildRelaxation(Q, settings_.relaxation);
   SdpSettings first_pass = settings_.sdp;
   first_pass.gap_tolerance = std::max(first_pass.gap_tolerance, settings_.sdp_first_tolerance);

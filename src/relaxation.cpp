@@ -1,5 +1,6 @@
 #include "certreg/relaxation.hpp"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 
 namespace certreg {
@@ -83,12 +84,24 @@ SdpProblem buildRelaxation(const Matrix10d& Q, RelaxationType type) {
   const Eigen::Index m = static_cast<Eigen::Index>(problem.A.size());
   problem.b = Eigen::VectorXd::Zero(m);
   problem.b(m - 1) = 1.0;
-  // Strictly feasible start (notes sec. 2): X = blkdiag(I9 / 3, 1), the mean of r~ r~^T over
-  // the rotations, and S = Q + tau I > 0 (Q is PSD): multipliers -tau on the three diagonal
-  // column constraints (their sum is diag(I9, -3)) and -4 tau on the homogenisation.
+  // Start (notes sec. 2 for its feasible half): S0 = Q + tau I > 0 (Q is PSD), from
+  // multipliers -tau on the three diagonal column constraints (their sum is diag(I9, -3)) and
+  // -4 tau on the homogenisation; X0 halfway between the strictly feasible blkdiag(I9 / 3, 1),
+  // the mean of r~ r~^T over the rotations, and the centred S0^-1 / S0^-1(9,9) (X S0 = mu I),
+  // so X0(9,9) = 1 and X0 >= I / 6. The centred half shortens the path: on the benchmark's 32
+  // SDPs 0.4 / 0.7 / 0.7 iterations fewer to 1e-4 / 1e-6 / 1e-9 than the feasible point alone,
+  // 0.2 to 0.7 fewer on random problems from sigma 0.01 to 1000. Alone, the centred point leans
+  // toward the cheapest directions of Q and costs iterations on very noisy problems (with a
+  // smaller tau the solver even stalls there); the feasible half keeps X0 inside the cone.
   const double tau = 0.1 * Q.norm() + 1e-300;
-  problem.start_X = Eigen::MatrixXd::Identity(10, 10) / 3.0;
-  problem.start_X(kHomogeneous, kHomogeneous) = 1.0;
+  const Eigen::LLT<Matrix10d> shifted(Q + tau * Matrix10d::Identity());
+  if (shifted.info() != Eigen::Success) return problem;  // Q not PSD: the solver's own start
+  Matrix10d centred = shifted.solve(Matrix10d::Identity());
+  centred /= centred(kHomogeneous, kHomogeneous);
+  Matrix10d feasible = Matrix10d::Identity() / 3.0;
+  feasible(kHomogeneous, kHomogeneous) = 1.0;
+  const Matrix10d X0 = 0.5 * (centred + feasible);
+  problem.start_X = 0.5 * (X0 + X0.transpose());
   problem.start_y = Eigen::VectorXd::Zero(m);
   for (int j = 0, k = 0; j < 3; ++j) {
     for (int l = j; l < 3; ++l, ++k) {

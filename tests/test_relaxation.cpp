@@ -127,18 +127,15 @@ TEST(Relaxation, AverageRotationIsStrictlyFeasible) {
   }
 }
 
-TEST(Relaxation, CarriesAStrictlyFeasibleStart) {
-  // X0 = blkdiag(I9 / 3, 1) and S0 = Q - sum_k y0_k A_k = Q + tau I, for both relaxations.
+TEST(Relaxation, CarriesAStartHalfwayBetweenFeasibleAndCentred) {
+  // S0 = Q - sum_k y0_k A_k = Q + tau I and X0 = (S0^-1 / S0^-1(9,9) + blkdiag(I9 / 3, 1)) / 2,
+  // for both relaxations: symmetric, positive definite and homogenised.
   Eigen::Matrix<double, 10, 10> G = Eigen::Matrix<double, 10, 10>::Random();
   const Matrix10d Q = G * G.transpose();
   for (RelaxationType type : {RelaxationType::kStrengthened, RelaxationType::kOlsson}) {
     const SdpProblem problem = buildRelaxation(Q, type);
     ASSERT_EQ(problem.start_X.rows(), 10);
     ASSERT_EQ(problem.start_y.size(), problem.b.size());
-    for (std::size_t k = 0; k < problem.A.size(); ++k) {
-      EXPECT_NEAR(problem.A[k].dot(problem.start_X), problem.b(static_cast<Eigen::Index>(k)),
-                  1e-15);
-    }
     Eigen::MatrixXd S = Q;
     for (std::size_t k = 0; k < problem.A.size(); ++k) {
       problem.A[k].addTo(S, -problem.start_y(static_cast<Eigen::Index>(k)));
@@ -147,7 +144,14 @@ TEST(Relaxation, CarriesAStrictlyFeasibleStart) {
     const double tau = shift(0, 0);
     EXPECT_GT(tau, 0.0);
     EXPECT_NEAR((shift - tau * Eigen::MatrixXd::Identity(10, 10)).norm(), 0.0, 1e-12 * tau);
+    const Eigen::MatrixXd inverse = S.inverse();
+    Eigen::MatrixXd feasible = Eigen::MatrixXd::Identity(10, 10) / 3.0;
+    feasible(9, 9) = 1.0;
+    const Eigen::MatrixXd expected = 0.5 * (inverse / inverse(9, 9) + feasible);
+    EXPECT_LT((problem.start_X - expected).norm(), 1e-12 * expected.norm());
+    EXPECT_EQ(problem.start_X, problem.start_X.transpose());
     EXPECT_GT(problem.start_X.ldlt().vectorD().minCoeff(), 0.0);
+    EXPECT_NEAR(problem.A.back().dot(problem.start_X), 1.0, 1e-15);
   }
 }
 

@@ -26,11 +26,11 @@ struct RegistrationSettings {
   RelaxationType relaxation = RelaxationType::kStrengthened;
   SdpSettings sdp{1e-9, 1e-9};
   /// With the strengthened relaxation, the SDP is first solved to this relative gap and
-  /// infeasibility (when looser than sdp's) from the relaxation's strictly feasible start;
+  /// infeasibility (when looser than sdp's) from the relaxation's start (buildRelaxation);
   /// only when that result is not certified, again to it from the solver's default start, then
   /// to sdp's. Polishing the multipliers closes the gap from 1e-4 about always (400 random
-  /// problems, sigma 0.1 to 1000: 2 of the 394 not degenerate needed a later pass). The Olsson
-  /// relaxation, seldom tight, is solved once, to sdp's tolerances from the feasible start.
+  /// problems, sigma 0.1 to 1000: none of the 395 not degenerate needed a later pass). The
+  /// Olsson relaxation, seldom tight, is solved once, to sdp's tolerances from that start.
   double sdp_first_tolerance = 1e-4;
   /// Certified when (cost - lower_bound) <= certify_relative_gap * cost ...
   double certify_relative_gap = 1e-9;
