@@ -56,6 +56,10 @@ struct FullEntry {
   int transposed;  // offset of (col, row) in a column-major n x n matrix
 };
 
+// Which entries of the right factor of a product are zero: none, those below its diagonal, or
+// those above.
+enum class Shape { kFull, kUpperTriangular, kLowerTriangular };
+
 // Iterates of the interior-point method for matrices of compile-time size N (Eigen::Dynamic
 // for any size): the registration SDP is 10 x 10, and fixed-size Eigen code there avoids the
 // overhead that dominates dynamic-size kernels on such small matrices. Products are
@@ -73,12 +77,15 @@ struct Iterates {
                       &T2, &reduced, &best_X, &best_S}) {
       M->resize(n, n);
     }
-    for (Eigen::VectorXd* v : {&y, &dy, &rp, &base, &A_S_inv, &rhs, &Av, &refinement, &best_y}) {
+    for (Eigen::VectorXd* v :
+         {&y, &dy, &rp, &base, &A_S_inv, &rhs, &Av, &refinement, &correction, &best_y}) {
       v->resize(m);
     }
     for (Vector* v : {&diagonal, &off_diagonal, &householder, &work}) v->resize(n);
     schur.resize(m, m);
     unshifted_schur.resize(m, m);
+    schur_factor_transposed.resize(m, m);
+    schur_reciprocal_diagonal.resize(m);
   }
 
   void setConstraints(const std::vector<SparseSymmetricMatrix>& A) {
@@ -93,15 +100,18 @@ struct Iterates {
   }
 
   // C = A B. At the fixed size each column of C is summed in registers, a multiple of a column
-  // of A per term: 1.6 times as fast as Eigen's lazyProduct at 10 x 10.
-  template <typename Lhs, typename Rhs>
+  // of A per term (1.6 times as fast as Eigen's lazyProduct at 10 x 10), over the nonzeros of
+  // that column of B only when B is triangular.
+  template <Shape shape = Shape::kFull, typename Lhs, typename Rhs>
   static void multiply(const Lhs& A, const Rhs& B, Matrix& C) {
     if constexpr (N == Eigen::Dynamic) {
       C.noalias() = A.lazyProduct(B);
     } else {
       for (int j = 0; j < N; ++j) {
-        Vector column = A.col(0) * B(0, j);
-        for (int k = 1; k < N; ++k) column += A.col(k) * B(k, j);
+        const int first = shape == Shape::kLowerTriangular ? j : 0;
+        const int last = shape == Shape::kUpperTriangular ? j : N - 1;
+        Vector column = A.col(first) * B(first, j);
+        for (int k = first + 1; k <= last; ++k) column += A.col(k) * B(k, j);
         C.col(j) = column;
       }
     }
@@ -160,6 +170,34 @@ struct Iterates {
     }
   }
 
+  // Keeps what solveSchur needs of the factor L L^T of the Schur complement: L^T (its columns
+  // are the rows of L) and the reciprocals of L's diagonal.
+  void prepareSchurSolves() {
+    const Eigen::MatrixXd& factor = llt_H.matrixLLT();
+    schur_factor_transposed = factor.transpose();
+    schur_reciprocal_diagonal = factor.diagonal().cwiseInverse();
+  }
+
+  // x = H^-1 v by the two triangular solves, each a column at a time: every step is one
+  // multiplication and a vector update (Eigen's dynamic-size solve takes about twice as long at
+  // m = 21).
+  void solveSchur(const Eigen::VectorXd& v, Eigen::VectorXd& x) const {
+    const Eigen::MatrixXd& factor = llt_H.matrixLLT();
+    const Eigen::VectorXd& reciprocal = schur_reciprocal_diagonal;
+    x = v;
+    for (int j = 0; j < m_; ++j) {  // L z = v
+      x(j) *= reciprocal(j);
+      x.tail(m_ - j - 1) -= factor.col(j).tail(m_ - j - 1) * x(j);
+    }
+    for (int i = m_ - 1; i >= 0; --i) {  // L^T x = z
+      x(i) *= reciprocal(i);
+      x.head(i) -= schur_factor_transposed.col(i).head(i) * x(i);
+    }
+  }
+
+  // S^-1 = U_S U_S^T.
+  void formInverseOfS() { multiply<Shape::kLowerTriangular>(U_S, U_S.transpose(), S_inv); }
+
   // U = L^-T for a lower-triangular L (U upper triangular), one column at a time: row i of
   // L^-1 is (e_i - sum_{k<i} L(i, k) (row k of L^-1)) / L(i, i), a column of U.
   void invertTransposedLower(const Matrix& L, Matrix& U) {
@@ -175,7 +213,7 @@ struct Iterates {
   // alpha_max = -1 / lambda_min(U^T D U), U = L^-T, with lambda_min bounded from below so that
   // the step never overshoots the boundary of the cone.
   double stepLength(const Matrix& U, const Matrix& D, double fraction) {
-    multiply(D, U, T1);
+    multiply<Shape::kUpperTriangular>(D, U, T1);
     T2 = U.transpose();
     multiply(T2, T1, reduced);  // U^T (D U)
     const double smallest = smallestEigenvalueLowerBound(reduced, -fraction);
@@ -295,7 +333,8 @@ struct Iterates {
       best_S;
   Eigen::VectorXd y, dy, rp, base, A_S_inv, rhs, Av, refinement, best_y;
   Vector diagonal, off_diagonal, householder, work;  // tridiagonalisation
-  Eigen::MatrixXd schur, unshifted_schur;
+  Eigen::MatrixXd schur, unshifted_schur, schur_factor_transposed;
+  Eigen::VectorXd schur_reciprocal_diagonal, correction;
   Eigen::LLT<Matrix> llt_X, llt_S;
   Eigen::LLT<Eigen::MatrixXd> llt_H;
 };
@@ -430,7 +469,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     }
     w.invertTransposedLower(w.llt_S.matrixL(), w.U_S);
     w.invertTransposedLower(w.llt_X.matrixL(), w.U_X);
-    w.multiply(w.U_S, w.U_S.transpose(), w.S_inv);
+    w.formInverseOfS();
     w.formSchurComplement();
     // Near the optimum X approaches low rank and H loses definiteness to rounding: retry with
     // a diagonal shift growing from the rounding level.
@@ -444,6 +483,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     if (w.llt_H.info() != Eigen::Success) {
       return finish(failure(), iteration, true);
     }
+    w.prepareSchurSolves();
     const double mu = w.X.cwiseProduct(w.S).sum() / n;
 
     // HKM: dX = sigma mu S^-1 - X - X dS S^-1 (- dX_aff dS_aff S^-1), dS = Rd - A^T dy, and
@@ -462,14 +502,15 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
         w.applyA(w.K, w.Av);
         w.rhs += w.Av;
       }
-      w.dy = w.llt_H.solve(w.rhs);
+      w.solveSchur(w.rhs, w.dy);
       // The shift perturbs the Newton system, and A(dX) = rp with it: left alone, the primal
       // residual grows with every shifted step. One step of iterative refinement against the
       // unshifted H removes most of that error (of 400 random registration SDPs, 120 stalled
       // short of 1e-10 without it, 11 with it; further steps gain nothing).
       if (shifted) {
         w.refinement.noalias() = w.rhs - w.unshifted_schur * w.dy;
-        w.dy += w.llt_H.solve(w.refinement);
+        w.solveSchur(w.refinement, w.correction);
+        w.dy += w.correction;
       }
       w.applyAdjoint(w.dy, w.dS);
       w.dS = w.Rd - w.dS;
