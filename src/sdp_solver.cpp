@@ -149,7 +149,7 @@ struct Iterates {
   // A_l(r, s) of A_l(r, s) X(:, r) S^-1(s, :), one column of B_l at a time (a multiple of
   // X(:, r) per nonzero). H is symmetric: only k >= l is gathered. At a fixed size two columns
   // are summed at once in local vectors, which stay in registers and give two independent
-  // chains of additions (8% of a solve against one column in memory); at a dynamic size one
+  // chains of additions (4% of a solve against one column at a time); at a dynamic size one
   // column at a time in B itself, since a local vector would allocate.
   void formSchurComplement() {
     for (int l = 0; l < m_; ++l) {
@@ -380,9 +380,13 @@ struct Iterates {
       best_S;
   Eigen::VectorXd y, dy, rp, base, A_S_inv, rhs, Av, refinement, best_y;
   using Lanes = std::array<double, 2>;  // the primal and the dual step's reductions
-  std::conditional_t<N == Eigen::Dynamic, std::vector<Lanes>, std::array<Lanes, N * N>> lanes;
-  std::conditional_t<N == Eigen::Dynamic, std::vector<Lanes>, std::array<Lanes, N>> householder,
-      work;
+  // n (or n * n) lanes: in place at a fixed size, allocated once (resize) at a dynamic one.
+  static constexpr std::size_t kSize = N == Eigen::Dynamic ? 1 : static_cast<std::size_t>(N);
+  template <std::size_t kCount>
+  using LaneStorage =
+      std::conditional_t<N == Eigen::Dynamic, std::vector<Lanes>, std::array<Lanes, kCount>>;
+  LaneStorage<kSize * kSize> lanes;
+  LaneStorage<kSize> householder, work;
   std::array<Vector, 2> diagonals, off_diagonals;
   Vector column;  // L^-T
   Eigen::MatrixXd schur, unshifted_schur, schur_factor_transposed;
