@@ -220,18 +220,20 @@ struct Iterates {
     }
   }
 
-  // The primal and the dual step: min(1, fraction * alpha_max), alpha_max the largest alpha
-  // with L L^T + alpha D PSD for (L, D) = (L_X, dX) and (L_S, dS): alpha_max =
-  // -1 / lambda_min(U^T D U), U = L^-T, with lambda_min bounded from below so that a step never
-  // overshoots the boundary of the cone.
-  void stepLengths(double fraction, double& alpha_p, double& alpha_d) {
+  // The primal and the dual step, {alpha_p, alpha_d}: min(1, fraction * alpha_max), alpha_max
+  // the largest alpha with L L^T + alpha D PSD for (L, D) = (L_X, dX) and (L_S, dS):
+  // alpha_max = -1 / lambda_min(U^T D U), U = L^-T, with lambda_min bounded from below so that
+  // a step never overshoots the boundary of the cone.
+  std::array<double, 2> stepLengths(double fraction) {
     reduce(U_X, dX, 0);
     reduce(U_S, dS, 1);
     tridiagonalize();
-    const double smallest_p = smallestEigenvalueLowerBound(0, -fraction);
-    const double smallest_d = smallestEigenvalueLowerBound(1, -fraction);
-    alpha_p = smallest_p >= -fraction ? 1.0 : -fraction / smallest_p;
-    alpha_d = smallest_d >= -fraction ? 1.0 : -fraction / smallest_d;
+    std::array<double, 2> alpha;
+    for (int lane = 0; lane < 2; ++lane) {
+      const double smallest = smallestEigenvalueLowerBound(lane, -fraction);
+      alpha[lane] = smallest >= -fraction ? 1.0 : -fraction / smallest;
+    }
+    return alpha;
   }
 
   // The lower triangle of U^T D U into lane `lane` of the tridiagonalisation's input.
@@ -596,9 +598,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     w.dX_aff = w.dX;
     w.dS_aff = w.dS;
     direction(sigma * mu, true);
-    double alpha_p = 1.0;
-    double alpha_d = 1.0;
-    w.stepLengths(settings.step_fraction, alpha_p, alpha_d);
+    auto [alpha_p, alpha_d] = w.stepLengths(settings.step_fraction);
     if (!std::isfinite(alpha_p) || !std::isfinite(alpha_d)) {
       return finish(SdpStatus::kNumericalFailure, iteration, true);
     }
