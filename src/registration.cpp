@@ -409,23 +409,27 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
   // may fail at a unique optimum, and noise-free problems have many), and when the bound does
   // not certify: at two tied minima Z* has two null directions, but an SDP solved to 1e-9 may
   // leave the second eigenvalue above the tolerance. When the search finds a cheaper rotation
-  // instead (a loose relaxation), that one is the pose.
+  // instead (a loose relaxation), that one is the pose, and the search runs once more around it:
+  // the pose's own tied twin decides uniqueness, not the dearer rotation it replaced.
   const double cost_tolerance = std::max(settings_.certify_relative_gap * static_cast<double>(cost),
                                          settings_.certify_absolute_gap);
   const bool second_null_direction = bound.second_eigenvalue <= settings_.degeneracy_tolerance;
   bool rotation_unique = true;
   if (settings_.check_uniqueness && std::isfinite(static_cast<double>(bound.value)) &&
       (second_null_direction || !certifies(bound))) {
-    if (const auto other =
-            cheapestDistinctRotation(Q, result.R_target_source, settings_.refinement_iterations)) {
+    for (int search = 0; search < 2; ++search) {
+      const auto other =
+          cheapestDistinctRotation(Q, result.R_target_source, settings_.refinement_iterations);
+      if (!other) break;
       const long double other_cost = evaluateExtended(Q, *other);
       if (other_cost < cost - cost_tolerance) {
         result.R_target_source = *other;
         result.t_target_source = optimalTranslation(form, marginal, *other);
         cost = other_cost;
-      } else if (other_cost <= cost + cost_tolerance) {
-        rotation_unique = false;
+        continue;
       }
+      rotation_unique = other_cost > cost + cost_tolerance;
+      break;
     }
   }
   result.cost = static_cast<double>(cost) * scale;
