@@ -236,11 +236,12 @@ struct Iterates {
     return alpha;
   }
 
-  // The lower triangle of U^T D U into lane `lane` of the tridiagonalisation's input.
+  // The lower triangle of U^T D U = (D U)^T U into lane `lane` of the tridiagonalisation's
+  // input: both products have the triangular U as their right factor.
   void reduce(const Matrix& U, const Matrix& D, int lane) {
     multiply<Shape::kUpperTriangular>(D, U, T1);
-    T2 = U.transpose();
-    multiply(T2, T1, reduced);
+    T2 = T1.transpose();
+    multiply<Shape::kUpperTriangular>(T2, U, reduced);
     for (int j = 0; j < n_; ++j) {
       for (int i = j; i < n_; ++i) lanes[j * n_ + i][lane] = reduced(i, j);
     }
