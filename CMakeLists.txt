@@ -39,6 +39,7 @@ add_library(certreg
   src/quadratic_form.cpp
   src/relaxation.cpp
   src/sdp_solver.cpp
+  src/sdp_kernels.cpp
   src/so3.cpp
   src/registration.cpp
   src/correspondence_file.cpp

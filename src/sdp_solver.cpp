@@ -9,6 +9,8 @@
 #include <type_traits>
 #include <vector>
 
+#include "sdp_kernels.hpp"
+
 namespace certreg {
 
 double SparseSymmetricMatrix::dot(const Eigen::MatrixXd& X) const {
@@ -52,16 +54,8 @@ const char* toString(SdpStatus status) {
 
 namespace {
 
-struct FullEntry {
-  int row;
-  int col;
-  double value;
-  int transposed;  // offset of (col, row) in a column-major n x n matrix
-};
-
-// Which entries of the right factor of a product are zero: none, those below its diagonal, or
-// those above.
-enum class Shape { kFull, kUpperTriangular, kLowerTriangular };
+using FullEntry = sdp_kernels::Term;
+using sdp_kernels::Shape;
 
 // Iterates of the interior-point method for matrices of compile-time size N (Eigen::Dynamic
 // for any size): the registration SDP is 10 x 10, and fixed-size Eigen code there avoids the
@@ -94,6 +88,7 @@ struct Iterates {
       work.resize(static_cast<std::size_t>(n));
     }
     schur.resize(m, m);
+    schur_factor.resize(m, m);
     unshifted_schur.resize(m, m);
     schur_factor_transposed.resize(m, m);
     schur_reciprocal_diagonal.resize(m);
@@ -110,20 +105,29 @@ struct Iterates {
     }
   }
 
-  // C = A B. At the fixed size each column of C is summed in registers, a multiple of a column
-  // of A per term (1.6 times as fast as Eigen's lazyProduct at 10 x 10), over the nonzeros of
-  // that column of B only when B is triangular.
+  // product = left right. At the fixed size each column of the product is summed in
+  // registers, a multiple of a column of `left` per term (1.6 times as fast as Eigen's
+  // lazyProduct at 10 x 10; with AVX2 and FMA 1.7 times as fast again), over the nonzeros of
+  // that column of `right` only when it is triangular.
   template <Shape shape = Shape::kFull, typename Lhs, typename Rhs>
-  static void multiply(const Lhs& A, const Rhs& B, Matrix& C) {
+  void multiply(const Lhs& left, const Rhs& right, Matrix& product) const {
     if constexpr (N == Eigen::Dynamic) {
-      C.noalias() = A.lazyProduct(B);
+      product.noalias() = left.lazyProduct(right);
     } else {
+#if CERTREG_HAVE_AVX2_KERNELS
+      if (use_avx2) {
+        const Matrix& dense_left = left;  // evaluates a transposed factor
+        const Matrix& dense_right = right;
+        sdp_kernels::multiplyAvx2(dense_left.data(), dense_right.data(), product.data(), shape);
+        return;
+      }
+#endif
       for (int j = 0; j < N; ++j) {
         const int first = shape == Shape::kLowerTriangular ? j : 0;
         const int last = shape == Shape::kUpperTriangular ? j : N - 1;
-        Vector column = A.col(first) * B(first, j);
-        for (int k = first + 1; k <= last; ++k) column += A.col(k) * B(k, j);
-        C.col(j) = column;
+        Vector sum = left.col(first) * right(first, j);
+        for (int k = first + 1; k <= last; ++k) sum += left.col(k) * right(k, j);
+        product.col(j) = sum;
       }
     }
   }
@@ -145,33 +149,11 @@ struct Iterates {
     }
   }
 
-  // H_kl = trace(A_k X A_l S^-1) = <A_k, B_l> with B_l = X A_l S^-1 = sum over the nonzeros
-  // A_l(r, s) of A_l(r, s) X(:, r) S^-1(s, :), one column of B_l at a time (a multiple of
-  // X(:, r) per nonzero). H is symmetric: only k >= l is gathered. At a fixed size two columns
-  // are summed at once in local vectors, which stay in registers and give two independent
-  // chains of additions (4% of a solve against one column at a time); at a dynamic size one
-  // column at a time in B itself, since a local vector would allocate.
+  // H_kl = trace(A_k X A_l S^-1) = <A_k, B_l> with B_l = X A_l S^-1. H is symmetric: only
+  // k >= l is gathered.
   void formSchurComplement() {
     for (int l = 0; l < m_; ++l) {
-      if constexpr (N == Eigen::Dynamic) {
-        for (int j = 0; j < n_; ++j) {
-          B.col(j).setZero();
-          for (const FullEntry& e : full[l]) B.col(j) += (e.value * S_inv(e.col, j)) * X.col(e.row);
-        }
-      } else {
-        static_assert(N % 2 == 0, "columns are summed in pairs");
-        for (int j = 0; j < N; j += 2) {
-          Vector first = Vector::Zero();
-          Vector second = Vector::Zero();
-          for (const FullEntry& e : full[l]) {
-            const auto x = X.col(e.row);
-            first += (e.value * S_inv(e.col, j)) * x;
-            second += (e.value * S_inv(e.col, j + 1)) * x;
-          }
-          B.col(j) = first;
-          B.col(j + 1) = second;
-        }
-      }
+      formSandwich(l);
       for (int k = l; k < m_; ++k) {
         double sum = 0.0;
         for (const FullEntry& a : full[k]) sum += a.value * B.data()[a.transposed];
@@ -181,24 +163,75 @@ struct Iterates {
     }
   }
 
-  // Keeps what solveSchur needs of the factor L L^T of the Schur complement: L^T (its columns
-  // are the rows of L) and the reciprocals of L's diagonal.
-  void prepareSchurSolves() {
-    const Eigen::MatrixXd& factor = llt_H.matrixLLT();
-    schur_factor_transposed = factor.transpose();
-    schur_reciprocal_diagonal = factor.diagonal().cwiseInverse();
+  // B = X A_l S^-1, the sum over the nonzeros A_l(r, s) of A_l(r, s) X(:, r) S^-1(s, :), one
+  // column of B at a time (a multiple of X(:, r) per nonzero). At a fixed size two columns are
+  // summed at once in local vectors, which stay in registers and give two independent chains of
+  // additions (4% of a solve against one column at a time); at a dynamic size one column at a
+  // time in B itself, since a local vector would allocate.
+  void formSandwich(int l) {
+    if constexpr (N == Eigen::Dynamic) {
+      for (int j = 0; j < n_; ++j) {
+        B.col(j).setZero();
+        for (const FullEntry& e : full[l]) B.col(j) += (e.value * S_inv(e.col, j)) * X.col(e.row);
+      }
+    } else {
+#if CERTREG_HAVE_AVX2_KERNELS
+      if (use_avx2) {
+        sdp_kernels::sandwichAvx2(full[l].data(), static_cast<int>(full[l].size()), X.data(),
+                                  S_inv.data(), B.data());
+        return;
+      }
+#endif
+      static_assert(N % 2 == 0, "columns are summed in pairs");
+      for (int j = 0; j < N; j += 2) {
+        Vector first = Vector::Zero();
+        Vector second = Vector::Zero();
+        for (const FullEntry& e : full[l]) {
+          const auto x = X.col(e.row);
+          first += (e.value * S_inv(e.col, j)) * x;
+          second += (e.value * S_inv(e.col, j + 1)) * x;
+        }
+        B.col(j) = first;
+        B.col(j + 1) = second;
+      }
+    }
+  }
+
+  // The Cholesky factor L of the Schur complement H = L L^T, in the lower triangle of
+  // schur_factor, and what solveSchur needs besides: L^T (its columns are the rows of L) and the
+  // reciprocals of L's diagonal. False when H is not numerically positive definite.
+  bool factorSchur() {
+    schur_factor = schur;
+    bool factored = false;
+#if CERTREG_HAVE_AVX2_KERNELS
+    if (use_avx2) factored = sdp_kernels::choleskyAvx2(schur_factor.data(), m_);
+#endif
+    if (!use_avx2) {
+      const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> in_place(schur_factor);
+      factored = in_place.info() == Eigen::Success;
+    }
+    if (!factored) return false;
+    schur_factor_transposed = schur_factor.transpose();
+    schur_reciprocal_diagonal = schur_factor.diagonal().cwiseInverse();
+    return true;
   }
 
   // x = H^-1 v by the two triangular solves, each a column at a time: every step is one
   // multiplication and a vector update (Eigen's dynamic-size solve takes about twice as long at
   // m = 21).
   void solveSchur(const Eigen::VectorXd& v, Eigen::VectorXd& x) const {
-    const Eigen::MatrixXd& factor = llt_H.matrixLLT();
-    const Eigen::VectorXd& reciprocal = schur_reciprocal_diagonal;
     x = v;
+#if CERTREG_HAVE_AVX2_KERNELS
+    if (use_avx2) {
+      sdp_kernels::solveCholeskyAvx2(schur_factor.data(), schur_factor_transposed.data(),
+                                     schur_reciprocal_diagonal.data(), x.data(), m_);
+      return;
+    }
+#endif
+    const Eigen::VectorXd& reciprocal = schur_reciprocal_diagonal;
     for (int j = 0; j < m_; ++j) {  // L z = v
       x(j) *= reciprocal(j);
-      x.tail(m_ - j - 1) -= factor.col(j).tail(m_ - j - 1) * x(j);
+      x.tail(m_ - j - 1) -= schur_factor.col(j).tail(m_ - j - 1) * x(j);
     }
     for (int i = m_ - 1; i >= 0; --i) {  // L^T x = z
       x(i) *= reciprocal(i);
@@ -378,6 +411,7 @@ struct Iterates {
 
   int n_ = -1;
   int m_ = -1;
+  bool use_avx2 = false;                     // SdpKernels::kFastest on a CPU with AVX2 and FMA
   std::vector<std::vector<FullEntry>> full;  // both triangles of every A_k
   Matrix X, S, S_inv, U_X, U_S, Rd, G, K, B, dX, dS, dX_aff, dS_aff, T1, T2, reduced, best_X,
       best_S;
@@ -392,10 +426,9 @@ struct Iterates {
   LaneStorage<kSize> householder, work;
   std::array<Vector, 2> diagonals, off_diagonals;
   Vector column;  // L^-T
-  Eigen::MatrixXd schur, unshifted_schur, schur_factor_transposed;
+  Eigen::MatrixXd schur, schur_factor, unshifted_schur, schur_factor_transposed;
   Eigen::VectorXd schur_reciprocal_diagonal, correction;
   Eigen::LLT<Matrix> llt_X, llt_S;
-  Eigen::LLT<Eigen::MatrixXd> llt_H;
 };
 
 template <int N>
@@ -405,6 +438,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
   const int m = static_cast<int>(problem.A.size());
   w.resize(n, m);
   w.setConstraints(problem.A);
+  w.use_avx2 = settings.kernels == SdpKernels::kFastest && sdp_kernels::haveAvx2();
   const Matrix C = problem.C;
   const Eigen::VectorXd& b = problem.b;
   const double norm_b = b.norm();
@@ -532,17 +566,14 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     w.formSchurComplement();
     // Near the optimum X approaches low rank and H loses definiteness to rounding: retry with
     // a diagonal shift growing from the rounding level.
-    w.llt_H.compute(w.schur);
-    const bool shifted = w.llt_H.info() != Eigen::Success;
+    bool factored = w.factorSchur();
+    const bool shifted = !factored;
     if (shifted) w.unshifted_schur = w.schur;
-    for (double shift = 1e-14; w.llt_H.info() != Eigen::Success && shift < 1e-6; shift *= 100.0) {
+    for (double shift = 1e-14; !factored && shift < 1e-6; shift *= 100.0) {
       w.schur.diagonal().array() += shift * w.schur.diagonal().maxCoeff();
-      w.llt_H.compute(w.schur);
+      factored = w.factorSchur();
     }
-    if (w.llt_H.info() != Eigen::Success) {
-      return finish(failure(), iteration, true);
-    }
-    w.prepareSchurSolves();
+    if (!factored) return finish(failure(), iteration, true);
     const double mu = w.X.cwiseProduct(w.S).sum() / n;
 
     // HKM: dX = sigma mu S^-1 - X - X dS S^-1 (- dX_aff dS_aff S^-1), dS = Rd - A^T dy, and

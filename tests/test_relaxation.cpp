@@ -173,22 +173,54 @@ TEST(Relaxation, SolverReachesTightTolerancesOnRegistrationSdps) {
     problems.push_back(
         buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened));
   }
-  for (double tolerance : {SdpSettings().gap_tolerance, 1e-11}) {
-    SdpSolver solver(SdpSettings{tolerance, tolerance});
-    int optimal = 0;
-    for (std::size_t i = 0; i < problems.size(); ++i) {
-      const SdpSolution solution = solver.solve(problems[i]);
-      if (solution.status == SdpStatus::kOptimal) {
-        ++optimal;
-        continue;
+  for (SdpKernels kernels : {SdpKernels::kFastest, SdpKernels::kPortable}) {
+    for (double tolerance : {SdpSettings().gap_tolerance, 1e-11}) {
+      SdpSettings settings{tolerance, tolerance};
+      settings.kernels = kernels;
+      SdpSolver solver(settings);
+      int optimal = 0;
+      for (std::size_t i = 0; i < problems.size(); ++i) {
+        const SdpSolution solution = solver.solve(problems[i]);
+        if (solution.status == SdpStatus::kOptimal) {
+          ++optimal;
+          continue;
+        }
+        EXPECT_EQ(solution.status, SdpStatus::kStalled) << "problem " << i;
+        EXPECT_LE(std::max({solution.relative_gap, solution.primal_infeasibility,
+                            solution.dual_infeasibility}),
+                  1e-6)
+            << "problem " << i;
       }
-      EXPECT_EQ(solution.status, SdpStatus::kStalled) << "problem " << i;
-      EXPECT_LE(std::max({solution.relative_gap, solution.primal_infeasibility,
-                          solution.dual_infeasibility}),
-                1e-6)
-          << "problem " << i;
+      EXPECT_GE(optimal, 57) << "tolerance " << tolerance << ": " << optimal;
     }
-    EXPECT_GE(optimal, 57) << "tolerance " << tolerance << ": " << optimal;
+  }
+}
+
+TEST(Relaxation, BothKernelsReachTheSameOptima) {
+  // The AVX2 kernels (kFastest, on a CPU that has them) round differently from the portable
+  // ones, and nothing else: on registration SDPs both reach 1e-9 with the same objective to that
+  // accuracy and about as many iterations.
+  std::mt19937_64 rng(11);
+  SdpSettings fastest{1e-9, 1e-9};
+  SdpSettings portable = fastest;
+  portable.kernels = SdpKernels::kPortable;
+  SdpSolver fastest_solver(fastest);
+  SdpSolver portable_solver(portable);
+  for (int i = 0; i < 40; ++i) {
+    SyntheticSettings settings;
+    settings.mix = randomMix(7 + i % 9, rng);
+    settings.sigma = 0.1 + i % 4;
+    const MarginalForm marginal = marginalizeTranslation(
+        buildQuadraticForm(generateProblem(settings, rng).correspondences), 1e-10);
+    const SdpProblem problem =
+        buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened);
+    const SdpSolution a = fastest_solver.solve(problem);
+    const SdpSolution b = portable_solver.solve(problem);
+    ASSERT_EQ(a.status, SdpStatus::kOptimal) << "problem " << i;
+    ASSERT_EQ(b.status, SdpStatus::kOptimal) << "problem " << i;
+    EXPECT_NEAR(a.primal_objective, b.primal_objective, 4e-9 * (1.0 + std::abs(b.primal_objective)))
+        << "problem " << i;
+    EXPECT_LE(std::abs(a.iterations - b.iterations), 1) << "problem " << i;
   }
 }
 

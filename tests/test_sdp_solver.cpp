@@ -60,8 +60,11 @@ std::vector<std::pair<int, int>> complete(int n) {
   return edges;
 }
 
-void expectOptimal(const SdpProblem& problem, double optimum) {
-  SdpSolver solver;
+void expectOptimal(const SdpProblem& problem, double optimum,
+                   SdpKernels kernels = SdpKernels::kFastest) {
+  SdpSettings settings;
+  settings.kernels = kernels;
+  SdpSolver solver(settings);
   const SdpSolution solution = solver.solve(problem);
   ASSERT_EQ(solution.status, SdpStatus::kOptimal) << toString(solution.status);
   EXPECT_NEAR(solution.primal_objective, optimum, 1e-8 * (1.0 + std::abs(optimum)));
@@ -132,7 +135,9 @@ TEST(SdpSolver, RandomSdpsMatchGoldenValuesFromCsdp) {
     const SdpProblem problem = readSdpa(std::string(CERTREG_TEST_DATA_DIR) + "/" + file);
     ASSERT_EQ(problem.C.rows(), n);
     ASSERT_EQ(static_cast<int>(problem.A.size()), m);
-    expectOptimal(problem, 0.5 * (primal + dual));
+    // Both kernels: the 10 x 10 one (random_sdp_3) runs the AVX2 kernels where the CPU has them.
+    expectOptimal(problem, 0.5 * (primal + dual), SdpKernels::kFastest);
+    expectOptimal(problem, 0.5 * (primal + dual), SdpKernels::kPortable);
     ++checked;
   }
   EXPECT_EQ(checked, 5);

@@ -39,6 +39,12 @@ struct SdpProblem {
   Eigen::VectorXd start_y;
 };
 
+/// The solver's arithmetic kernels. kFastest uses AVX2 and FMA where the CPU has them (chosen
+/// at run time) for the Schur complement's factorisation and solves at every size and, at
+/// 10 x 10, its products (about 13% faster on registration SDPs); that rounds differently from
+/// kPortable, the same baseline x86-64 code on every CPU.
+enum class SdpKernels { kFastest, kPortable };
+
 struct SdpSettings {
   double gap_tolerance = 1e-10;          // |pobj - dobj| / (1 + |pobj| + |dobj|)
   double feasibility_tolerance = 1e-10;  // relative primal and dual residuals
@@ -48,6 +54,7 @@ struct SdpSettings {
   double linear_centring_gap = 1e-3;  // below it, Mehrotra's sigma = mu_aff / mu, not its cube
   int stall_iterations = 8;           // iterations without a 10% gain before giving up
   double infeasibility_ratio = 1e8;   // ray detection threshold for infeasibility
+  SdpKernels kernels = SdpKernels::kFastest;
 };
 
 enum class SdpStatus {

@@ -1,0 +1,142 @@
+#include "sdp_kernels.hpp"
+
+#if CERTREG_HAVE_AVX2_KERNELS
+#include <immintrin.h>
+
+#include <cmath>
+#include <cstddef>
+#endif
+
+namespace certreg::sdp_kernels {
+
+#if CERTREG_HAVE_AVX2_KERNELS
+
+bool haveAvx2() {
+  static const bool available = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return available;
+}
+
+namespace {
+
+// A column of 10 doubles in registers: rows 0-3, 4-7 and 8-9.
+struct Column {
+  __m256d top;
+  __m256d middle;
+  __m128d bottom;
+};
+
+__attribute__((target("avx2,fma"))) inline Column zeroColumn() {
+  return {_mm256_setzero_pd(), _mm256_setzero_pd(), _mm_setzero_pd()};
+}
+
+// sum += x * scalar, x a column of 10 doubles in memory.
+__attribute__((target("avx2,fma"))) inline void addScaled(const double* x, double scalar,
+                                                          Column& sum) {
+  const __m256d s = _mm256_set1_pd(scalar);
+  sum.top = _mm256_fmadd_pd(_mm256_loadu_pd(x), s, sum.top);
+  sum.middle = _mm256_fmadd_pd(_mm256_loadu_pd(x + 4), s, sum.middle);
+  sum.bottom = _mm_fmadd_pd(_mm_loadu_pd(x + 8), _mm256_castpd256_pd128(s), sum.bottom);
+}
+
+__attribute__((target("avx2,fma"))) inline void store(const Column& column, double* out) {
+  _mm256_storeu_pd(out, column.top);
+  _mm256_storeu_pd(out + 4, column.middle);
+  _mm_storeu_pd(out + 8, column.bottom);
+}
+
+}  // namespace
+
+__attribute__((target("avx2,fma"))) void multiplyAvx2(const double* A, const double* B, double* C,
+                                                      Shape shape) {
+  for (int j = 0; j < 10; ++j) {
+    const int first = shape == Shape::kLowerTriangular ? j : 0;
+    const int last = shape == Shape::kUpperTriangular ? j : 9;
+    Column sum = zeroColumn();
+    for (int k = first; k <= last; ++k) addScaled(A + 10 * k, B[10 * j + k], sum);
+    store(sum, C + 10 * j);
+  }
+}
+
+// Two columns at a time: two independent chains of additions, as in the portable kernel.
+__attribute__((target("avx2,fma"))) void sandwichAvx2(const Term* terms, int count, const double* X,
+                                                      const double* S_inv, double* B) {
+  for (int j = 0; j < 10; j += 2) {
+    Column first = zeroColumn();
+    Column second = zeroColumn();
+    for (int t = 0; t < count; ++t) {
+      const Term& term = terms[t];
+      const double* x = X + 10 * term.row;
+      addScaled(x, term.value * S_inv[10 * j + term.col], first);
+      addScaled(x, term.value * S_inv[10 * (j + 1) + term.col], second);
+    }
+    store(first, B + 10 * j);
+    store(second, B + 10 * (j + 1));
+  }
+}
+
+namespace {
+
+// y(0:count) -= scalar * x(0:count).
+__attribute__((target("avx2,fma"))) inline void subtractScaled(const double* x, double scalar,
+                                                               double* y, int count) {
+  const __m256d s = _mm256_set1_pd(scalar);
+  int i = 0;
+  for (; i + 4 <= count; i += 4) {
+    _mm256_storeu_pd(y + i, _mm256_fnmadd_pd(_mm256_loadu_pd(x + i), s, _mm256_loadu_pd(y + i)));
+  }
+  for (; i < count; ++i) y[i] -= scalar * x[i];
+}
+
+}  // namespace
+
+__attribute__((target("avx2,fma"))) bool choleskyAvx2(double* H, int m) {
+  for (int j = 0; j < m; ++j) {
+    double* column = H + static_cast<std::ptrdiff_t>(j) * m;
+    // H(j:m, j) -= L(j:m, 0:j) L(j, 0:j)^T, four rows at a time in a register.
+    int i = j;
+    for (; i + 4 <= m; i += 4) {
+      __m256d sum = _mm256_loadu_pd(column + i);
+      for (int k = 0; k < j; ++k) {
+        const double* factor = H + static_cast<std::ptrdiff_t>(k) * m;
+        sum = _mm256_fnmadd_pd(_mm256_loadu_pd(factor + i), _mm256_set1_pd(factor[j]), sum);
+      }
+      _mm256_storeu_pd(column + i, sum);
+    }
+    for (; i < m; ++i) {
+      double sum = column[i];
+      for (int k = 0; k < j; ++k) {
+        const double* factor = H + static_cast<std::ptrdiff_t>(k) * m;
+        sum -= factor[i] * factor[j];
+      }
+      column[i] = sum;
+    }
+    if (!(column[j] > 0.0)) return false;
+    const double pivot = std::sqrt(column[j]);
+    column[j] = pivot;
+    const double reciprocal = 1.0 / pivot;
+    for (i = j + 1; i < m; ++i) column[i] *= reciprocal;
+  }
+  return true;
+}
+
+__attribute__((target("avx2,fma"))) void solveCholeskyAvx2(const double* L,
+                                                           const double* L_transposed,
+                                                           const double* reciprocal, double* x,
+                                                           int m) {
+  for (int j = 0; j < m; ++j) {  // L z = x
+    x[j] *= reciprocal[j];
+    subtractScaled(L + static_cast<std::ptrdiff_t>(j) * m + j + 1, x[j], x + j + 1, m - j - 1);
+  }
+  for (int i = m - 1; i >= 0; --i) {  // L^T x = z
+    x[i] *= reciprocal[i];
+    subtractScaled(L_transposed + static_cast<std::ptrdiff_t>(i) * m, x[i], x, i);
+  }
+}
+
+#else
+
+bool haveAvx2() { return false; }
+
+#endif
+
+}  // namespace certreg::sdp_kernels

@@ -1,0 +1,50 @@
+#pragma once
+
+// The SDP solver's kernels in AVX2 and FMA, for the CPUs that have them, chosen at run time:
+// the library is compiled for baseline x86-64, so Eigen's types keep the alignment that code
+// compiled without AVX expects (a library built for AVX throughout breaks it for such code).
+// Matrices are column-major arrays of doubles, 10 x 10 or m x m.
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define CERTREG_HAVE_AVX2_KERNELS 1
+#else
+#define CERTREG_HAVE_AVX2_KERNELS 0
+#endif
+
+namespace certreg::sdp_kernels {
+
+// Which entries of the right factor of a product are zero: none, those below its diagonal, or
+// those above.
+enum class Shape { kFull, kUpperTriangular, kLowerTriangular };
+
+// A nonzero of a symmetric constraint matrix, both triangles listed.
+struct Term {
+  int row;
+  int col;
+  double value;
+  int transposed;  // offset of (col, row) in a column-major n x n matrix
+};
+
+// Whether this CPU runs the AVX2 kernels (checked once).
+bool haveAvx2();
+
+#if CERTREG_HAVE_AVX2_KERNELS
+// C = A B over the nonzeros of B that `shape` allows.
+void multiplyAvx2(const double* A, const double* B, double* C, Shape shape);
+
+// B = X A S^-1 for A given by its `count` terms: column j of B sums, over the terms (r, s, a),
+// a S^-1(s, j) X(:, r).
+void sandwichAvx2(const Term* terms, int count, const double* X, const double* S_inv, double* B);
+
+// The Cholesky factor L of a column-major m x m matrix H, in place in its lower triangle (the
+// strict upper triangle is left as it is), column by column (left-looking). False when a pivot
+// is not positive (or not a number): H is not numerically positive definite.
+bool choleskyAvx2(double* H, int m);
+
+// x = H^-1 x for H = L L^T, L column-major m x m (lower triangle), L_transposed = L^T
+// (upper triangle) and reciprocal = 1 / diag(L): two triangular solves, a column at a time.
+void solveCholeskyAvx2(const double* L, const double* L_transposed, const double* reciprocal,
+                       double* x, int m);
+#endif
+
+}  // namespace certreg::sdp_kernels
