@@ -210,9 +210,12 @@ Eigen::Matrix3d refineRotation(const Matrix10d& Q, const Eigen::Matrix3d& R_init
     if (smallest <= 1e-12 * scale) hessian.diagonal().array() += 1e-6 * scale - smallest;
     Eigen::Vector3d step = -hessian.ldlt().solve(gradient);
     // Accept a step that lowers the cost or, where the cost no longer resolves the change
-    // (near a zero-cost optimum), one that does not raise it and shrinks the gradient.
+    // (near a zero-cost optimum), one that does not raise it and shrinks the gradient. Steps
+    // below 1e-15 rad move R by rounding only and are not tried (the 20 halvings down to them at
+    // the optimum took a fifth of a whole solve at m = 10).
     bool accepted = false;
-    for (int halving = 0; halving < 20 && step.allFinite(); ++halving, step *= 0.5) {
+    for (int halving = 0; halving < 20 && step.allFinite() && step.norm() >= 1e-15;
+         ++halving, step *= 0.5) {
       const Eigen::Matrix3d candidate = projectToSO3(R * expSO3(step));
       const double candidate_cost = evaluate(Q, candidate);
       if (candidate_cost < cost || (candidate_cost <= cost + cost_resolution &&
@@ -223,7 +226,7 @@ Eigen::Matrix3d refineRotation(const Matrix10d& Q, const Eigen::Matrix3d& R_init
         break;
       }
     }
-    if (!accepted || step.norm() < 1e-15) break;
+    if (!accepted) break;
   }
   return R;
 }
