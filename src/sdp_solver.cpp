@@ -87,6 +87,17 @@ struct Iterates {
       householder.resize(static_cast<std::size_t>(n));
       work.resize(static_cast<std::size_t>(n));
     }
+    for (Matrix* M : {&polish.Z, &polish.residual, &polish.L, &polish.hessian, &polish.U}) {
+      M->resize(n, n);
+    }
+    for (Vector* v :
+         {&polish.v, &polish.Zv, &polish.dv, &polish.trial, &polish.work, &polish.coefficients}) {
+      v->resize(n);
+    }
+    for (Eigen::VectorXd* v : {&polish.y, &polish.F}) v->resize(m);
+    polish.W.resize(n, m);
+    polish.pivots.resize(static_cast<std::size_t>(n));
+    polish.is_pivot.resize(static_cast<std::size_t>(n));
     schur.resize(m, m);
     schur_factor.resize(m, m);
     unshifted_schur.resize(m, m);
@@ -409,6 +420,206 @@ struct Iterates {
     return {below, g_sum, h_sum};
   }
 
+  // The rank-one polish (SdpSettings::rank_one_polish): Newton's method on
+  // F(v, y) = (A(v v^T) - b, Z(y) v), Z(y) = C - A^T y, from v v^T ~ X and the current y. Its
+  // Jacobian [[2 W^T, 0], [Z, -W]], W = [A_1 v ... A_m v], is singular at a solution: W^T has a
+  // kernel T (directions along which A(v v^T) stays b to first order) and W one (the
+  // multipliers that leave Z v alone). The step is the least-norm one on those splits:
+  //   dv_N = -1/2 G^+ W F_p, G = W W^T: the part in range(W) that solves A(v v^T) = b;
+  //   dv_T = -U (U^T Z U)^-1 U^T Z (v + dv_N), U a basis of T: Z (v + dv) = 0 along T;
+  //   dy = W^T G^+ Z (v + dv): the least-norm change of y that zeroes the rest of Z v.
+  // It converges quadratically when v v^T is the solution and Z's other eigenvalues are
+  // positive (strict complementarity), and keeps y near the interior-point iterate. kPolished
+  // when it reaches the tolerances with Z + tau I PSD, and then X, y and S hold its solution.
+  // Otherwise X, y and S are untouched: kNotPositive when it met the tolerances with Z + tau I
+  // not PSD, kStopped when it stopped short (a step gains less than half of the merit,
+  // max_polish_steps, a factorisation fails). `steps` counts its Newton steps.
+  enum class PolishOutcome { kPolished, kNotPositive, kStopped };
+  PolishOutcome polishRankOne(const Matrix& C, const Eigen::VectorXd& b, double norm_b,
+                              double norm_C, const SdpSettings& settings, int& steps) {
+    RankOnePolish& p = polish;
+    // v: X's leading eigenvector by power iteration from its largest column; the rest of
+    // X's trace must be small beside that eigenvalue.
+    Eigen::Index largest = 0;
+    const double trace = X.diagonal().maxCoeff(&largest) > 0.0 ? X.trace() : 0.0;
+    if (!(trace > 0.0)) return PolishOutcome::kStopped;
+    p.v = X.col(largest).normalized();
+    for (int i = 0; i < 3; ++i) {
+      p.work.noalias() = X * p.v;
+      p.v = p.work.normalized();
+    }
+    p.work.noalias() = X * p.v;
+    const double leading = p.v.dot(p.work);
+    if (!(trace - leading <= kRankOneTail * leading)) return PolishOutcome::kStopped;
+    p.v *= std::sqrt(leading);
+    p.y = y;
+    const double tau = settings.feasibility_tolerance * (1.0 + norm_C) / (2.0 * std::sqrt(n_));
+    double previous_merit = std::numeric_limits<double>::infinity();
+    bool not_positive = false;  // the tolerances met with Z + tau I not PSD
+    for (int step = 0;; ++step) {
+      applyAdjoint(p.y, p.Z);
+      p.Z = C - p.Z;
+      p.Zv.noalias() = p.Z * p.v;
+      p.W.setZero();
+      for (int k = 0; k < m_; ++k) {
+        for (const FullEntry& e : full[k]) p.W(e.row, k) += e.value * p.v(e.col);
+        p.F(k) = p.W.col(k).dot(p.v) - b(k);  // v^T A_k v - b_k
+      }
+      p.work.noalias() = C * p.v;
+      const double primal_objective = p.v.dot(p.work);
+      const double dual_objective = b.dot(p.y);
+      const double primal_infeasibility = p.F.norm() / (1.0 + norm_b);
+      const double relative_gap = std::abs(primal_objective - dual_objective) /
+                                  (1.0 + std::abs(primal_objective) + std::abs(dual_objective));
+      if (!std::isfinite(primal_objective) || !std::isfinite(dual_objective))
+        return PolishOutcome::kStopped;
+      if (primal_infeasibility <= settings.feasibility_tolerance &&
+          relative_gap <= settings.gap_tolerance) {
+        p.residual = p.Z;
+        p.residual.diagonal().array() += tau;
+        llt_S.compute(p.residual);
+        if (llt_S.info() == Eigen::Success) {
+          X.noalias() = p.v * p.v.transpose();
+          S = p.residual;
+          y = p.y;
+          return PolishOutcome::kPolished;
+        }
+        not_positive = true;
+      }
+      const double complementarity = p.Zv.norm() * p.v.norm() / (1.0 + norm_C);
+      const double merit = std::max({primal_infeasibility, relative_gap, complementarity});
+      if (!(merit <= 0.5 * previous_merit) || step >= settings.max_polish_steps) {
+        return not_positive ? PolishOutcome::kNotPositive : PolishOutcome::kStopped;
+      }
+      previous_merit = merit;
+      ++steps;
+      if (!newtonStep()) return PolishOutcome::kStopped;
+    }
+  }
+
+  // One step of the polish's Newton iteration at (p.v, p.y), with p.Z, p.W and p.F formed
+  // there. Pivoted Cholesky G ~ L L^T (columns while G's remaining diagonal exceeds
+  // kRankThreshold of its largest) gives G's rank, and L's rows at the pivots P form a lower
+  // triangular L_P with G(P, P) = L_P L_P^T. Where only W^T x matters (x solves G x = g up to
+  // ker G = ker W^T = T), x is taken zero off P: x_P = L_P^-T L_P^-1 g_P. That leaves dv_N with
+  // a part in T, which the T equation then fixes, so dv is the least-norm split's step; and
+  // dy = W^T x is the least-norm one. False when U^T Z U is not numerically positive definite.
+  bool newtonStep() {
+    RankOnePolish& p = polish;
+    p.residual.setZero();  // G = sum_k (A_k v) (A_k v)^T, a vectorised column update each
+    for (int k = 0; k < m_; ++k) p.residual.noalias() += p.W.col(k) * p.W.col(k).transpose();
+    const double floor = kRankThreshold * p.residual.diagonal().maxCoeff();
+    int rank = 0;
+    for (; rank < n_; ++rank) {
+      Eigen::Index pivot = 0;
+      const double largest = p.residual.diagonal().maxCoeff(&pivot);
+      if (!(largest > floor)) break;
+      p.L.col(rank) = p.residual.col(pivot) / std::sqrt(largest);
+      p.residual.noalias() -= p.L.col(rank) * p.L.col(rank).transpose();
+      p.residual.row(pivot).setZero();
+      p.residual.col(pivot).setZero();
+      p.pivots[static_cast<std::size_t>(rank)] = static_cast<int>(pivot);
+    }
+    if (rank == 0) return false;
+    auto L_P = [&](int k, int j) { return p.L(p.pivots[static_cast<std::size_t>(k)], j); };
+    // g = x, the solution of G x = g that is zero off P.
+    auto solveOnPivots = [&](Vector& g) {
+      for (int k = 0; k < rank; ++k) {  // L_P z = g_P
+        double sum = g(p.pivots[static_cast<std::size_t>(k)]);
+        for (int j = 0; j < k; ++j) sum -= L_P(k, j) * p.coefficients(j);
+        p.coefficients(k) = sum / L_P(k, k);
+      }
+      for (int k = rank - 1; k >= 0; --k) {  // L_P^T x_P = z
+        double sum = p.coefficients(k);
+        for (int j = k + 1; j < rank; ++j) sum -= L_P(j, k) * p.coefficients(j);
+        p.coefficients(k) = sum / L_P(k, k);
+      }
+      g.setZero();
+      for (int k = 0; k < rank; ++k) g(p.pivots[static_cast<std::size_t>(k)]) = p.coefficients(k);
+    };
+    p.dv.setZero();  // W F, and below W^T x, a column at a time at the fixed size
+    for (int k = 0; k < m_; ++k) p.dv += p.F(k) * p.W.col(k);
+    solveOnPivots(p.dv);
+    p.dv *= -0.5;
+    // T = ker(L^T): for each index q off P, u_q = 1 at q, 0 at the other indices off P, and on
+    // P the solution of L_P^T u_P = -L(q, :)^T.
+    const int tangent = n_ - rank;
+    if (tangent > 0) {
+      std::fill(p.is_pivot.begin(), p.is_pivot.end(), 0);
+      for (int k = 0; k < rank; ++k) p.is_pivot[static_cast<std::size_t>(p.pivots[k])] = 1;
+      int next = 0;
+      for (int q = 0; q < n_; ++q) {
+        if (p.is_pivot[static_cast<std::size_t>(q)] != 0) continue;
+        auto u = p.U.col(next++);
+        u.setZero();
+        u(q) = 1.0;
+        for (int k = rank - 1; k >= 0; --k) {
+          double sum = -p.L(q, k);
+          for (int j = k + 1; j < rank; ++j) {
+            sum -= L_P(j, k) * u(p.pivots[static_cast<std::size_t>(j)]);
+          }
+          u(p.pivots[static_cast<std::size_t>(k)]) = sum / L_P(k, k);
+        }
+      }
+      const auto U = p.U.leftCols(tangent);
+      p.L.rightCols(tangent).noalias() = p.Z.lazyProduct(U);  // L's columns past its rank
+      auto hessian = p.hessian.topLeftCorner(tangent, tangent);
+      hessian.noalias() = U.transpose().lazyProduct(p.L.rightCols(tangent));
+      p.trial = p.v + p.dv;
+      p.work.noalias() = p.Z * p.trial;
+      auto coefficients = p.coefficients.head(tangent);
+      coefficients.noalias() = U.transpose() * p.work;
+      if (!solvePositiveDefinite(hessian, coefficients)) return false;
+      p.dv.noalias() -= U * coefficients;
+    }
+    p.v += p.dv;
+    p.work.noalias() = p.Z * p.v;
+    solveOnPivots(p.work);
+    for (int k = 0; k < m_; ++k) p.y(k) += p.W.col(k).dot(p.work);
+    return true;
+  }
+
+  // x = H^-1 x for a small symmetric H, by its Cholesky factor in place in H's lower triangle.
+  // False when H is not numerically positive definite.
+  template <typename Block, typename Segment>
+  static bool solvePositiveDefinite(Block& H, Segment& x) {
+    const Eigen::Index size = H.rows();
+    for (Eigen::Index j = 0; j < size; ++j) {
+      double pivot = H(j, j);
+      for (Eigen::Index k = 0; k < j; ++k) pivot -= H(j, k) * H(j, k);
+      if (!(pivot > 0.0)) return false;
+      H(j, j) = std::sqrt(pivot);
+      for (Eigen::Index i = j + 1; i < size; ++i) {
+        double sum = H(i, j);
+        for (Eigen::Index k = 0; k < j; ++k) sum -= H(i, k) * H(j, k);
+        H(i, j) = sum / H(j, j);
+      }
+    }
+    for (Eigen::Index i = 0; i < size; ++i) {
+      double sum = x(i);
+      for (Eigen::Index k = 0; k < i; ++k) sum -= H(i, k) * x(k);
+      x(i) = sum / H(i, i);
+    }
+    for (Eigen::Index i = size - 1; i >= 0; --i) {
+      double sum = x(i);
+      for (Eigen::Index k = i + 1; k < size; ++k) sum -= H(k, i) * x(k);
+      x(i) = sum / H(i, i);
+    }
+    return true;
+  }
+
+  static constexpr double kRankOneTail = 0.1;     // trace(X) - lambda_1 <= 0.1 lambda_1
+  static constexpr double kRankThreshold = 1e-4;  // G's rank: diagonal above 1e-4 of its largest
+  struct RankOnePolish {
+    Matrix Z, residual, L, hessian, U;
+    Vector v, Zv, dv, trial, work, coefficients;
+    Eigen::VectorXd y, F;
+    Eigen::Matrix<double, N, Eigen::Dynamic> W;
+    std::vector<int> pivots;
+    std::vector<char> is_pivot;
+  };
+  RankOnePolish polish;
+
   int n_ = -1;
   int m_ = -1;
   bool use_avx2 = false;                     // SdpKernels::kFastest on a CPU with AVX2 and FMA
@@ -478,6 +689,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
   double previous_alpha_p = 1.0;
   double previous_alpha_d = 1.0;
   double best_merit = std::numeric_limits<double>::infinity();
+  double next_polish_merit = std::numeric_limits<double>::infinity();
   int iterations_without_progress = 0;
   auto keepBest = [&](double merit) {
     if (merit < 0.9 * best_merit) {
@@ -547,7 +759,20 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     if (primal_objective < 0.0 && -primal_objective > settings.infeasibility_ratio * w.Av.norm()) {
       return finish(SdpStatus::kDualInfeasible, iteration, false);
     }
-    keepBest(std::max({relative_gap, primal_infeasibility, dual_infeasibility}));
+    const double merit = std::max({relative_gap, primal_infeasibility, dual_infeasibility});
+    if (settings.rank_one_polish && merit <= settings.polish_start && merit <= next_polish_merit) {
+      const auto outcome = w.polishRankOne(C, b, norm_b, norm_C, settings, solution.polish_steps);
+      if (outcome == Iterates<N>::PolishOutcome::kPolished) {
+        solution.polished = true;
+        return finish(SdpStatus::kOptimal, iteration, false);
+      }
+      // A rank-one point with C - A^T y not PSD is a stationary point that is not optimal (an
+      // early attempt may reach one on a tight SDP too); a relaxation that is not tight leads
+      // there again and again, so the next attempt waits for a hundredfold smaller merit.
+      const bool not_positive = outcome == Iterates<N>::PolishOutcome::kNotPositive;
+      next_polish_merit = merit * (not_positive ? 0.01 : 0.5);
+    }
+    keepBest(merit);
     if (iterations_without_progress >= settings.stall_iterations) {
       return finish(SdpStatus::kStalled, iteration, true);
     }

@@ -1,9 +1,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <Eigen/QR>
 #include <algorithm>
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -158,7 +160,8 @@ TEST(Relaxation, CarriesAStartHalfwayBetweenFeasibleAndCentred) {
 TEST(Relaxation, SolverReachesTightTolerancesOnRegistrationSdps) {
   // Near the optimum X tends to rank one, the Schur complement needs a shift and the step
   // lengths shorten; the solver's default tolerance (1e-10) and 1e-11 must still be reached on
-  // nearly all registration SDPs. Of these 60, without the refinement of the shifted Newton
+  // nearly all registration SDPs, by the interior-point iterations alone (the rank-one polish
+  // off) as well as with the polish. Of these 60, without the refinement of the shifted Newton
   // step and without equal steps near the optimum, 21 stall at 1e-10 and 43 at 1e-11; with the
   // refinement alone, 0 and 21; with both, 0 and 1.
   std::mt19937_64 rng(7);
@@ -173,26 +176,86 @@ TEST(Relaxation, SolverReachesTightTolerancesOnRegistrationSdps) {
     problems.push_back(
         buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened));
   }
-  for (SdpKernels kernels : {SdpKernels::kFastest, SdpKernels::kPortable}) {
-    for (double tolerance : {SdpSettings().gap_tolerance, 1e-11}) {
-      SdpSettings settings{tolerance, tolerance};
-      settings.kernels = kernels;
-      SdpSolver solver(settings);
-      int optimal = 0;
-      for (std::size_t i = 0; i < problems.size(); ++i) {
-        const SdpSolution solution = solver.solve(problems[i]);
-        if (solution.status == SdpStatus::kOptimal) {
-          ++optimal;
-          continue;
+  for (const bool polish : {false, true}) {
+    for (SdpKernels kernels : {SdpKernels::kFastest, SdpKernels::kPortable}) {
+      for (double tolerance : {SdpSettings().gap_tolerance, 1e-11}) {
+        SdpSettings settings{tolerance, tolerance};
+        settings.kernels = kernels;
+        settings.rank_one_polish = polish;
+        SdpSolver solver(settings);
+        int optimal = 0;
+        for (std::size_t i = 0; i < problems.size(); ++i) {
+          const SdpSolution solution = solver.solve(problems[i]);
+          EXPECT_TRUE(polish || !solution.polished);
+          if (solution.status == SdpStatus::kOptimal) {
+            ++optimal;
+            continue;
+          }
+          EXPECT_EQ(solution.status, SdpStatus::kStalled) << "problem " << i;
+          EXPECT_LE(std::max({solution.relative_gap, solution.primal_infeasibility,
+                              solution.dual_infeasibility}),
+                    1e-6)
+              << "problem " << i;
         }
-        EXPECT_EQ(solution.status, SdpStatus::kStalled) << "problem " << i;
-        EXPECT_LE(std::max({solution.relative_gap, solution.primal_infeasibility,
-                            solution.dual_infeasibility}),
-                  1e-6)
-            << "problem " << i;
+        EXPECT_GE(optimal, 57) << "tolerance " << tolerance << ", polish " << polish << ": "
+                               << optimal;
       }
-      EXPECT_GE(optimal, 57) << "tolerance " << tolerance << ": " << optimal;
     }
+  }
+}
+
+TEST(Relaxation, RankOnePolishReachesTheInteriorPointOptima) {
+  // On tight registration SDPs the polish takes over after a few interior-point iterations: its
+  // optimum is the one the interior-point method alone reaches at 1e-10, its X has rank one,
+  // and its S = C - A^T y + tau I and C - A^T y itself are PSD to the tolerance (checked here
+  // by an eigensolver, independently of the Cholesky test the solver makes).
+  std::mt19937_64 rng(13);
+  SdpSettings reference_settings;  // 1e-10
+  reference_settings.rank_one_polish = false;
+  SdpSolver reference_solver(reference_settings);
+  for (const double tolerance : {1e-4, 1e-9}) {
+    SdpSolver solver(SdpSettings{tolerance, tolerance});
+    int polished = 0;
+    int iterations = 0;
+    int reference_iterations = 0;
+    for (int i = 0; i < 40; ++i) {
+      SyntheticSettings settings;
+      settings.mix = randomMix(7 + i % 9, rng);
+      settings.sigma = 0.01 * std::pow(10.0, i % 6);
+      const MarginalForm marginal = marginalizeTranslation(
+          buildQuadraticForm(generateProblem(settings, rng).correspondences), 1e-10);
+      const SdpProblem problem =
+          buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened);
+      const SdpSolution reference = reference_solver.solve(problem);
+      const SdpSolution solution = solver.solve(problem);
+      ASSERT_EQ(reference.status, SdpStatus::kOptimal) << "problem " << i;
+      ASSERT_EQ(solution.status, SdpStatus::kOptimal) << "problem " << i;
+      EXPECT_NEAR(solution.primal_objective, reference.primal_objective,
+                  (2.0 * tolerance + 1e-10) * (1.0 + std::abs(reference.primal_objective)))
+          << "problem " << i;
+      EXPECT_LE(solution.relative_gap, tolerance);
+      EXPECT_LE(solution.primal_infeasibility, tolerance);
+      EXPECT_LE(solution.dual_infeasibility, tolerance);
+      iterations += solution.iterations;
+      reference_iterations += reference.iterations;
+      if (!solution.polished) continue;
+      ++polished;
+      EXPECT_GT(solution.polish_steps, 0);
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> X(solution.X);
+      EXPECT_LE(std::abs(X.eigenvalues()(8)), 1e-12 * X.eigenvalues()(9)) << "problem " << i;
+      Eigen::MatrixXd Z = problem.C;
+      for (std::size_t k = 0; k < problem.A.size(); ++k) {
+        problem.A[k].addTo(Z, -solution.y(static_cast<Eigen::Index>(k)));
+      }
+      const double tau = tolerance * (1.0 + problem.C.norm()) / (2.0 * std::sqrt(10.0));
+      EXPECT_NEAR((solution.S - Z).norm(), tau * std::sqrt(10.0), 1e-12);
+      EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(solution.S).eigenvalues()(0), 0.0)
+          << "problem " << i;
+      EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Z).eigenvalues()(0), -tau)
+          << "problem " << i;
+    }
+    EXPECT_GE(polished, tolerance < 1e-6 ? 36 : 30) << "tolerance " << tolerance;
+    EXPECT_LT(iterations, reference_iterations / 2) << "tolerance " << tolerance;
   }
 }
 

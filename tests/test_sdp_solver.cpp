@@ -82,8 +82,49 @@ TEST(SdpSolver, LovaszThetaOfTheCompleteGraphIsOne) {
 }
 
 TEST(SdpSolver, MaxCutOfTheFiveCycle) {
-  // Goemans-Williamson bound of C5: (25 + 5 sqrt 5) / 8.
+  // Goemans-Williamson bound of C5: (25 + 5 sqrt 5) / 8, at an X of rank two: not polished.
   expectOptimal(maxCut(5, cycle(5)), -(25.0 + 5.0 * std::sqrt(5.0)) / 8.0);
+  EXPECT_FALSE(SdpSolver().solve(maxCut(5, cycle(5))).polished);
+}
+
+TEST(SdpSolver, MaxCutOfAnEvenCycleIsPolishedToItsRankOneSolution) {
+  // C6 is bipartite: the relaxation is tight, its one solution X = x x^T with x alternating in
+  // sign (every edge cut, 6). G = W W^T is diagonal there: no tangent directions.
+  const SdpProblem problem = maxCut(6, cycle(6));
+  expectOptimal(problem, -6.0);
+  const SdpSolution solution = SdpSolver().solve(problem);
+  EXPECT_TRUE(solution.polished);
+  EXPECT_GT(solution.polish_steps, 0);
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) {
+      EXPECT_NEAR(solution.X(i, j), (i + j) % 2 == 0 ? 1.0 : -1.0, 1e-9) << i << ", " << j;
+    }
+  }
+  SdpSettings interior_point_only;
+  interior_point_only.rank_one_polish = false;
+  const SdpSolution unpolished = SdpSolver(interior_point_only).solve(problem);
+  ASSERT_EQ(unpolished.status, SdpStatus::kOptimal);
+  EXPECT_FALSE(unpolished.polished);
+  EXPECT_EQ(unpolished.polish_steps, 0);
+  EXPECT_GT(unpolished.iterations, solution.iterations);
+}
+
+TEST(SdpSolver, RankOnePolishRejectsAStationaryPointThatIsNotOptimal) {
+  // Max-cut of the triangle: the relaxation's optimum 9/4 has rank two; the cut x = (1, -1, 1)
+  // (2 edges) is a rank-one point where A(x x^T) = b and (C - A^T y) x = 0 for some y, with
+  // C - A^T y indefinite. Started next to it, with the polish tried at once, Newton's method
+  // converges there, and the PSD test must turn that point down.
+  SdpProblem problem = maxCut(3, complete(3));
+  const Eigen::Vector3d cut(1.0, -1.0, 1.0);
+  problem.start_X = cut * cut.transpose() + 0.01 * Eigen::Matrix3d::Identity();
+  problem.start_y = -3.0 * Eigen::VectorXd::Ones(3);  // S = C + 3 I > 0
+  SdpSettings settings;
+  settings.polish_start = 1e3;
+  const SdpSolution solution = SdpSolver(settings).solve(problem);
+  ASSERT_EQ(solution.status, SdpStatus::kOptimal);
+  EXPECT_NEAR(solution.primal_objective, -9.0 / 4.0, 1e-8);
+  EXPECT_FALSE(solution.polished);
+  EXPECT_GT(solution.polish_steps, 0);
 }
 
 TEST(SdpSolver, MaxCutOfCompleteGraphs) {

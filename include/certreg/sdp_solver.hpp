@@ -55,6 +55,17 @@ struct SdpSettings {
   int stall_iterations = 8;           // iterations without a 10% gain before giving up
   double infeasibility_ratio = 1e8;   // ray detection threshold for infeasibility
   SdpKernels kernels = SdpKernels::kFastest;
+  // Rank-one polish: once the relative gap and infeasibilities are all within polish_start and
+  // X is about rank one, Newton's method on the optimality conditions at rank one, X = v v^T:
+  // A(v v^T) = b and (C - A^T y) v = 0. Its point is taken only when it meets the tolerances
+  // with S = C - A^T y + tau I proved PSD by a Cholesky factorisation, tau = feasibility_tolerance
+  // (1 + ||C||) / (2 sqrt(n)) (a dual infeasibility of half the tolerance); otherwise the
+  // interior-point iterations go on from where they were, and it is tried again once the merit
+  // (the largest of the three) has halved since the last attempt, or fallen a hundredfold when
+  // that attempt ended at a rank-one point whose C - A^T y is not PSD (not optimal).
+  bool rank_one_polish = true;
+  double polish_start = 0.1;
+  int max_polish_steps = 5;
 };
 
 enum class SdpStatus {
@@ -78,14 +89,16 @@ struct SdpSolution {
   double relative_gap = 0.0;
   double primal_infeasibility = 0.0;  // ||A(X) - b|| / (1 + ||b||)
   double dual_infeasibility = 0.0;    // ||C - S - A^T y|| / (1 + ||C||)
-  int iterations = 0;
+  int iterations = 0;                 // interior-point iterations
+  int polish_steps = 0;               // Newton steps of the rank-one polish, all attempts
+  bool polished = false;              // the solution is the rank-one polish's
 };
 
 /// Primal-dual path-following interior-point method for small dense SDPs: HKM search direction,
-/// Mehrotra predictor-corrector, infeasible start. The Schur complement H_kl =
-/// trace(A_k X A_l S^-1) is formed from the nonzeros of the A_k only. The solver owns its
-/// workspace: the iterations do not allocate, nor do repeated solves of one problem size beyond
-/// the returned solution. One instance per thread.
+/// Mehrotra predictor-corrector, infeasible start, and a rank-one polish (SdpSettings). The Schur
+/// complement H_kl = trace(A_k X A_l S^-1) is formed from the nonzeros of the A_k only. The solver
+/// owns its workspace: the iterations do not allocate, nor do repeated solves of one problem size
+/// beyond the returned solution. One instance per thread.
 class SdpSolver {
  public:
   explicit SdpSolver(SdpSettings settings = {});
