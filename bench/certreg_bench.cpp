@@ -60,8 +60,18 @@ void BM_SdpSolve_certreg(benchmark::State& state) {
     benchmark::DoNotOptimize(solver.solve(problems[i++ % problems.size()]));
   }
   int iterations = 0;
-  for (const SdpProblem& problem : problems) iterations += solver.solve(problem).iterations;
-  state.counters["mean_iterations"] = iterations / static_cast<double>(problems.size());
+  int polish_steps = 0;
+  int polished = 0;
+  for (const SdpProblem& problem : problems) {
+    const SdpSolution solution = solver.solve(problem);
+    iterations += solution.iterations;
+    polish_steps += solution.polish_steps;
+    polished += solution.polished ? 1 : 0;
+  }
+  const double count = static_cast<double>(problems.size());
+  state.counters["mean_iterations"] = iterations / count;  // interior-point iterations
+  state.counters["mean_polish_steps"] = polish_steps / count;
+  state.counters["polished"] = polished;
 }
 BENCHMARK(BM_SdpSolve_certreg)->Apply(sdpArgs);
 
@@ -83,6 +93,9 @@ SdpaResult solveWithSdpa(const SdpProblem& problem, double tolerance) {
   sdpa.setParameterEpsilonStar(tolerance);
   sdpa.setParameterEpsilonDash(tolerance);
   sdpa.setDisplay(nullptr);
+  // One thread: at this size SDPA's threads only add synchronisation (pinned to one core of this
+  // machine 494 us a solve at 1e-9 with one, 524 with its default, 591 with two).
+  sdpa.setNumThreads(1);
   const int m = static_cast<int>(problem.A.size());
   const int n = static_cast<int>(problem.C.rows());
   sdpa.inputConstraintNumber(m);
