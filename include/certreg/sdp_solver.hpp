@@ -64,7 +64,7 @@ struct SdpSettings {
   // (the largest of the three) has halved since the last attempt, or fallen a hundredfold when
   // that attempt ended at a rank-one point whose C - A^T y is not PSD (not optimal).
   bool rank_one_polish = true;
-  double polish_start = 0.1;
+  double polish_start = 0.3;
   int max_polish_steps = 5;
 };
 
