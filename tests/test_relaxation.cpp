@@ -17,6 +17,16 @@
 namespace certreg {
 namespace {
 
+// The normalised strengthened relaxation of a random problem: m_hat = 7 + i % 9, noise sigma.
+SdpProblem randomRegistrationSdp(int i, double sigma, std::mt19937_64& rng) {
+  SyntheticSettings settings;
+  settings.mix = randomMix(7 + i % 9, rng);
+  settings.sigma = sigma;
+  const MarginalForm marginal = marginalizeTranslation(
+      buildQuadraticForm(generateProblem(settings, rng).correspondences), 1e-10);
+  return buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened);
+}
+
 Eigen::VectorXd flatten(const Eigen::MatrixXd& A) {
   return Eigen::Map<const Eigen::VectorXd>(A.data(), A.size());
 }
@@ -167,15 +177,7 @@ TEST(Relaxation, SolverReachesTightTolerancesOnRegistrationSdps) {
   std::mt19937_64 rng(7);
   const double sigmas[] = {0.0, 0.01, 0.1, 1.0, 10.0, 100.0, 1000.0};
   std::vector<SdpProblem> problems;
-  for (int i = 0; i < 60; ++i) {
-    SyntheticSettings settings;
-    settings.mix = randomMix(7 + i % 9, rng);
-    settings.sigma = sigmas[i % 7];
-    const MarginalForm marginal = marginalizeTranslation(
-        buildQuadraticForm(generateProblem(settings, rng).correspondences), 1e-10);
-    problems.push_back(
-        buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened));
-  }
+  for (int i = 0; i < 60; ++i) problems.push_back(randomRegistrationSdp(i, sigmas[i % 7], rng));
   for (const bool polish : {false, true}) {
     for (SdpKernels kernels : {SdpKernels::kFastest, SdpKernels::kPortable}) {
       for (double tolerance : {SdpSettings().gap_tolerance, 1e-11}) {
@@ -219,13 +221,7 @@ TEST(Relaxation, RankOnePolishReachesTheInteriorPointOptima) {
     int iterations = 0;
     int reference_iterations = 0;
     for (int i = 0; i < 40; ++i) {
-      SyntheticSettings settings;
-      settings.mix = randomMix(7 + i % 9, rng);
-      settings.sigma = 0.01 * std::pow(10.0, i % 6);
-      const MarginalForm marginal = marginalizeTranslation(
-          buildQuadraticForm(generateProblem(settings, rng).correspondences), 1e-10);
-      const SdpProblem problem =
-          buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened);
+      const SdpProblem problem = randomRegistrationSdp(i, 0.01 * std::pow(10.0, i % 6), rng);
       const SdpSolution reference = reference_solver.solve(problem);
       const SdpSolution solution = solver.solve(problem);
       ASSERT_EQ(reference.status, SdpStatus::kOptimal) << "problem " << i;
@@ -270,13 +266,7 @@ TEST(Relaxation, BothKernelsReachTheSameOptima) {
   SdpSolver fastest_solver(fastest);
   SdpSolver portable_solver(portable);
   for (int i = 0; i < 40; ++i) {
-    SyntheticSettings settings;
-    settings.mix = randomMix(7 + i % 9, rng);
-    settings.sigma = 0.1 + i % 4;
-    const MarginalForm marginal = marginalizeTranslation(
-        buildQuadraticForm(generateProblem(settings, rng).correspondences), 1e-10);
-    const SdpProblem problem =
-        buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened);
+    const SdpProblem problem = randomRegistrationSdp(i, 0.1 + i % 4, rng);
     const SdpSolution a = fastest_solver.solve(problem);
     const SdpSolution b = portable_solver.solve(problem);
     ASSERT_EQ(a.status, SdpStatus::kOptimal) << "problem " << i;
