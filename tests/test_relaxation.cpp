@@ -177,6 +177,7 @@ TEST(Relaxation, SolverReachesTightTolerancesOnRegistrationSdps) {
   std::mt19937_64 rng(7);
   const double sigmas[] = {0.0, 0.01, 0.1, 1.0, 10.0, 100.0, 1000.0};
   std::vector<SdpProblem> problems;
+  problems.reserve(60);
   for (int i = 0; i < 60; ++i) problems.push_back(randomRegistrationSdp(i, sigmas[i % 7], rng));
   for (const bool polish : {false, true}) {
     for (SdpKernels kernels : {SdpKernels::kFastest, SdpKernels::kPortable}) {
