@@ -307,6 +307,7 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   first_pass.gap_tolerance = std::max(first_pass.gap_tolerance, settings_.sdp_first_tolerance);
   first_pass.feasibility_tolerance =
       std::max(first_pass.feasibility_tolerance, settings_.sdp_first_tolerance);
+  first_pass.polish_tolerance = std::numeric_limits<double>::infinity();
   // The Olsson relaxation is seldom tight, and would mostly pay for every pass.
   const bool looser = settings_.relaxation == RelaxationType::kStrengthened &&
                       (first_pass.gap_tolerance > settings_.sdp.gap_tolerance ||

@@ -430,10 +430,12 @@ struct Iterates {
   //   dy = W^T G^+ Z (v + dv): the least-norm change of y that zeroes the rest of Z v.
   // It converges quadratically when v v^T is the solution and Z's other eigenvalues are
   // positive (strict complementarity), and keeps y near the interior-point iterate. kPolished
-  // when it reaches the tolerances with Z + tau I PSD, and then X, y and S hold its solution.
-  // Otherwise X, y and S are untouched: kNotPositive when it met the tolerances with Z + tau I
-  // not PSD, kStopped when it stopped short (a step gains less than half of the merit,
-  // max_polish_steps, a factorisation fails). `steps` counts its Newton steps.
+  // when it reaches the tolerances with Z + tau I PSD, and then X, y and S hold its solution
+  // (from there it goes on while the merit exceeds polish_tolerance and still halves, and X, y
+  // and S hold the last point that passed). Otherwise X, y and S are untouched: kNotPositive when
+  // it met the tolerances with Z + tau I not PSD, kStopped when it stopped short (a step gains less
+  // than half of the merit, max_polish_steps, a factorisation fails). `steps` counts its Newton
+  // steps.
   enum class PolishOutcome { kPolished, kNotPositive, kStopped };
   PolishOutcome polishRankOne(const Matrix& C, const Eigen::VectorXd& b, double norm_b,
                               double norm_C, const SdpSettings& settings, int& steps) {
@@ -456,6 +458,7 @@ struct Iterates {
     const double tau = settings.feasibility_tolerance * (1.0 + norm_C) / (2.0 * std::sqrt(n_));
     double previous_merit = std::numeric_limits<double>::infinity();
     bool not_positive = false;  // the tolerances met with Z + tau I not PSD
+    bool accepted = false;      // X, S and y hold a point that met the tolerances
     for (int step = 0;; ++step) {
       applyAdjoint(p.y, p.Z);
       p.Z = C - p.Z;
@@ -482,18 +485,21 @@ struct Iterates {
           X.noalias() = p.v * p.v.transpose();
           S = p.residual;
           y = p.y;
-          return PolishOutcome::kPolished;
+          accepted = true;
+        } else {
+          not_positive = true;
         }
-        not_positive = true;
       }
       const double complementarity = p.Zv.norm() * p.v.norm() / (1.0 + norm_C);
       const double merit = std::max({primal_infeasibility, relative_gap, complementarity});
+      if (accepted && merit <= settings.polish_tolerance) return PolishOutcome::kPolished;
       if (!(merit <= 0.5 * previous_merit) || step >= settings.max_polish_steps) {
+        if (accepted) return PolishOutcome::kPolished;
         return not_positive ? PolishOutcome::kNotPositive : PolishOutcome::kStopped;
       }
       previous_merit = merit;
       ++steps;
-      if (!newtonStep()) return PolishOutcome::kStopped;
+      if (!newtonStep()) return accepted ? PolishOutcome::kPolished : PolishOutcome::kStopped;
     }
   }
 

@@ -225,6 +225,28 @@ TEST(Registration, OlssonCertifiesClearlyFewerAtMinimalMhat) {
             << problems << ", olsson " << olsson_certified << "/" << problems << "\n";
 }
 
+TEST(Registration, NoiseFreeProblemsAreCertifiedWithTheOlssonRelaxationWhereItIsTight) {
+  // At m_hat 10 the Olsson relaxation of noise-free problems is about always tight, the cost
+  // about zero, and the certificate's absolute floor needs lambda_min(Z) within about
+  // 1e-12 ||Q|| of zero: the rank-one polish goes on to rounding for it (polish_tolerance).
+  // Stopped at the SDP's tolerance instead, 66 of 100 such problems were certified.
+  std::mt19937_64 rng(5);
+  RegistrationSettings settings;
+  settings.relaxation = RelaxationType::kOlsson;
+  Registration olsson(settings);
+  int certified = 0;
+  for (int trial = 0; trial < 50; ++trial) {
+    SyntheticSettings synthetic;
+    synthetic.mix = randomMix(10, rng);
+    const SyntheticProblem problem = generateProblem(synthetic, rng);
+    const RegistrationResult result = olsson.solve(problem.correspondences);
+    if (!result.certified()) continue;
+    ++certified;
+    EXPECT_LE(geodesicAngle(result.R_target_source, problem.R_target_source), 1e-9);
+  }
+  EXPECT_GE(certified, 48);
+}
+
 TEST(Registration, NotCertifiedResultsCarryAValidBound) {
   // Olsson on hard problems: whatever it reports, the bound stays below the true optimum.
   std::mt19937_64 rng(17);

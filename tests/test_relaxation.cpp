@@ -256,6 +256,37 @@ TEST(Relaxation, RankOnePolishReachesTheInteriorPointOptima) {
   }
 }
 
+TEST(Relaxation, RankOnePolishGoesOnToItsOwnTolerance) {
+  // Solved to 1e-4 with polish_tolerance 1e-13, the polished solutions are accurate to about
+  // rounding: gap and infeasibilities, and C - A^T y's smallest eigenvalue (an eigensolver's).
+  std::mt19937_64 rng(17);
+  SdpSettings settings{1e-4, 1e-4};
+  settings.polish_tolerance = 1e-13;
+  SdpSolver solver(settings);
+  SdpSolver plain(SdpSettings{1e-4, 1e-4});
+  int polished = 0;
+  for (int i = 0; i < 20; ++i) {
+    const SdpProblem problem = randomRegistrationSdp(i, 0.5, rng);
+    const SdpSolution solution = solver.solve(problem);
+    ASSERT_EQ(solution.status, SdpStatus::kOptimal) << "problem " << i;
+    if (!solution.polished) continue;
+    ++polished;
+    EXPECT_LE(solution.relative_gap, 1e-12) << "problem " << i;
+    EXPECT_LE(solution.primal_infeasibility, 1e-12) << "problem " << i;
+    Eigen::MatrixXd Z = problem.C;
+    for (std::size_t k = 0; k < problem.A.size(); ++k) {
+      problem.A[k].addTo(Z, -solution.y(static_cast<Eigen::Index>(k)));
+    }
+    EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Z).eigenvalues()(0), -1e-12)
+        << "problem " << i;
+    const SdpSolution stopped = plain.solve(problem);
+    if (stopped.polished) {
+      EXPECT_GT(solution.polish_steps, stopped.polish_steps) << "problem " << i;
+    }
+  }
+  EXPECT_GE(polished, 15);
+}
+
 TEST(Relaxation, BothKernelsReachTheSameOptima) {
   // The AVX2 kernels (kFastest, on a CPU that has them) round differently from the portable
   // ones, and nothing else: on registration SDPs both reach 1e-9 with the same objective to that

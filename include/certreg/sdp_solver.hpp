@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -66,6 +67,11 @@ struct SdpSettings {
   bool rank_one_polish = true;
   double polish_start = 0.3;
   int max_polish_steps = 5;
+  // Once the tolerances are met, the polish goes on while its merit exceeds polish_tolerance
+  // and each step still halves it (within max_polish_steps): C - A^T y then accurate to
+  // rounding rather than to the tolerances, as a certificate at a cost about zero needs. By
+  // default it stops at the tolerances.
+  double polish_tolerance = std::numeric_limits<double>::infinity();
 };
 
 enum class SdpStatus {
