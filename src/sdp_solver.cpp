@@ -54,6 +54,12 @@ const char* toString(SdpStatus status) {
 
 namespace {
 
+// The relative duality gap of the stopping test: |pobj - dobj| / (1 + |pobj| + |dobj|).
+double relativeGap(double primal_objective, double dual_objective) {
+  return std::abs(primal_objective - dual_objective) /
+         (1.0 + std::abs(primal_objective) + std::abs(dual_objective));
+}
+
 using FullEntry = sdp_kernels::Term;
 using sdp_kernels::Shape;
 
@@ -472,8 +478,7 @@ struct Iterates {
       const double primal_objective = p.v.dot(p.work);
       const double dual_objective = b.dot(p.y);
       const double primal_infeasibility = p.F.norm() / (1.0 + norm_b);
-      const double relative_gap = std::abs(primal_objective - dual_objective) /
-                                  (1.0 + std::abs(primal_objective) + std::abs(dual_objective));
+      const double relative_gap = relativeGap(primal_objective, dual_objective);
       if (!std::isfinite(primal_objective) || !std::isfinite(dual_objective))
         return PolishOutcome::kStopped;
       if (primal_infeasibility <= settings.feasibility_tolerance &&
@@ -731,9 +736,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     solution.dual_objective = b.dot(w.y);
     solution.primal_infeasibility = (w.Av - b).norm() / (1.0 + norm_b);
     solution.dual_infeasibility = (C - w.S - w.Rd).norm() / (1.0 + norm_C);
-    solution.relative_gap =
-        std::abs(solution.primal_objective - solution.dual_objective) /
-        (1.0 + std::abs(solution.primal_objective) + std::abs(solution.dual_objective));
+    solution.relative_gap = relativeGap(solution.primal_objective, solution.dual_objective);
     return solution;
   };
 
@@ -747,8 +750,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     const double dual_objective = b.dot(w.y);
     const double primal_infeasibility = w.rp.norm() / (1.0 + norm_b);
     const double dual_infeasibility = w.Rd.norm() / (1.0 + norm_C);
-    const double relative_gap = std::abs(primal_objective - dual_objective) /
-                                (1.0 + std::abs(primal_objective) + std::abs(dual_objective));
+    const double relative_gap = relativeGap(primal_objective, dual_objective);
     if (!std::isfinite(primal_objective) || !std::isfinite(dual_objective)) {
       return finish(SdpStatus::kNumericalFailure, iteration, true);
     }
