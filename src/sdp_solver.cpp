@@ -574,48 +574,21 @@ struct Iterates {
       }
       const auto U = p.U.leftCols(tangent);
       p.L.rightCols(tangent).noalias() = p.Z.lazyProduct(U);  // L's columns past its rank
-      auto hessian = p.hessian.topLeftCorner(tangent, tangent);
-      hessian.noalias() = U.transpose().lazyProduct(p.L.rightCols(tangent));
+      Eigen::Ref<Eigen::MatrixXd> hessian_block = p.hessian.topLeftCorner(tangent, tangent);
+      hessian_block.noalias() = U.transpose().lazyProduct(p.L.rightCols(tangent));
+      const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> hessian(hessian_block);  // in place
+      if (hessian.info() != Eigen::Success) return false;
       p.trial = p.v + p.dv;
       p.work.noalias() = p.Z * p.trial;
       auto coefficients = p.coefficients.head(tangent);
       coefficients.noalias() = U.transpose() * p.work;
-      if (!solvePositiveDefinite(hessian, coefficients)) return false;
+      hessian.solveInPlace(coefficients);
       p.dv.noalias() -= U * coefficients;
     }
     p.v += p.dv;
     p.work.noalias() = p.Z * p.v;
     solveOnPivots(p.work);
     for (int k = 0; k < m_; ++k) p.y(k) += p.W.col(k).dot(p.work);
-    return true;
-  }
-
-  // x = H^-1 x for a small symmetric H, by its Cholesky factor in place in H's lower triangle.
-  // False when H is not numerically positive definite.
-  template <typename Block, typename Segment>
-  static bool solvePositiveDefinite(Block& H, Segment& x) {
-    const Eigen::Index size = H.rows();
-    for (Eigen::Index j = 0; j < size; ++j) {
-      double pivot = H(j, j);
-      for (Eigen::Index k = 0; k < j; ++k) pivot -= H(j, k) * H(j, k);
-      if (!(pivot > 0.0)) return false;
-      H(j, j) = std::sqrt(pivot);
-      for (Eigen::Index i = j + 1; i < size; ++i) {
-        double sum = H(i, j);
-        for (Eigen::Index k = 0; k < j; ++k) sum -= H(i, k) * H(j, k);
-        H(i, j) = sum / H(j, j);
-      }
-    }
-    for (Eigen::Index i = 0; i < size; ++i) {
-      double sum = x(i);
-      for (Eigen::Index k = 0; k < i; ++k) sum -= H(i, k) * x(k);
-      x(i) = sum / H(i, i);
-    }
-    for (Eigen::Index i = size - 1; i >= 0; --i) {
-      double sum = x(i);
-      for (Eigen::Index k = i + 1; k < size; ++k) sum -= H(k, i) * x(k);
-      x(i) = sum / H(i, i);
-    }
     return true;
   }
 
