@@ -27,6 +27,15 @@ SdpProblem randomRegistrationSdp(int i, double sigma, std::mt19937_64& rng) {
   return buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened);
 }
 
+// The dual matrix C - sum_k y_k A_k.
+Eigen::MatrixXd dualMatrix(const SdpProblem& problem, const Eigen::VectorXd& y) {
+  Eigen::MatrixXd Z = problem.C;
+  for (std::size_t k = 0; k < problem.A.size(); ++k) {
+    problem.A[k].addTo(Z, -y(static_cast<Eigen::Index>(k)));
+  }
+  return Z;
+}
+
 Eigen::VectorXd flatten(const Eigen::MatrixXd& A) {
   return Eigen::Map<const Eigen::VectorXd>(A.data(), A.size());
 }
@@ -148,10 +157,7 @@ TEST(Relaxation, CarriesAStartHalfwayBetweenFeasibleAndCentred) {
     const SdpProblem problem = buildRelaxation(Q, type);
     ASSERT_EQ(problem.start_X.rows(), 10);
     ASSERT_EQ(problem.start_y.size(), problem.b.size());
-    Eigen::MatrixXd S = Q;
-    for (std::size_t k = 0; k < problem.A.size(); ++k) {
-      problem.A[k].addTo(S, -problem.start_y(static_cast<Eigen::Index>(k)));
-    }
+    const Eigen::MatrixXd S = dualMatrix(problem, problem.start_y);
     const Eigen::MatrixXd shift = S - Q;
     const double tau = shift(0, 0);
     EXPECT_GT(tau, 0.0);
@@ -240,10 +246,7 @@ TEST(Relaxation, RankOnePolishReachesTheInteriorPointOptima) {
       EXPECT_GT(solution.polish_steps, 0);
       const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> X(solution.X);
       EXPECT_LE(std::abs(X.eigenvalues()(8)), 1e-12 * X.eigenvalues()(9)) << "problem " << i;
-      Eigen::MatrixXd Z = problem.C;
-      for (std::size_t k = 0; k < problem.A.size(); ++k) {
-        problem.A[k].addTo(Z, -solution.y(static_cast<Eigen::Index>(k)));
-      }
+      const Eigen::MatrixXd Z = dualMatrix(problem, solution.y);
       const double tau = tolerance * (1.0 + problem.C.norm()) / (2.0 * std::sqrt(10.0));
       EXPECT_NEAR((solution.S - Z).norm(), tau * std::sqrt(10.0), 1e-12);
       EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(solution.S).eigenvalues()(0), 0.0)
@@ -273,10 +276,7 @@ TEST(Relaxation, RankOnePolishGoesOnToItsOwnTolerance) {
     ++polished;
     EXPECT_LE(solution.relative_gap, 1e-12) << "problem " << i;
     EXPECT_LE(solution.primal_infeasibility, 1e-12) << "problem " << i;
-    Eigen::MatrixXd Z = problem.C;
-    for (std::size_t k = 0; k < problem.A.size(); ++k) {
-      problem.A[k].addTo(Z, -solution.y(static_cast<Eigen::Index>(k)));
-    }
+    const Eigen::MatrixXd Z = dualMatrix(problem, solution.y);
     EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Z).eigenvalues()(0), -1e-12)
         << "problem " << i;
     const SdpSolution stopped = plain.solve(problem);
