@@ -100,8 +100,9 @@ struct Iterates {
          {&polish.v, &polish.Zv, &polish.dv, &polish.trial, &polish.work, &polish.coefficients}) {
       v->resize(n);
     }
-    for (Eigen::VectorXd* v : {&polish.y, &polish.F}) v->resize(m);
+    for (Eigen::VectorXd* v : {&polish.y, &polish.F, &polish.y_work, &polish.F_work}) v->resize(m);
     polish.W.resize(n, m);
+    polish.inverse_H_Wt.resize(m, n);
     polish.pivots.resize(static_cast<std::size_t>(n));
     polish.is_pivot.resize(static_cast<std::size_t>(n));
     schur.resize(m, m);
@@ -112,14 +113,32 @@ struct Iterates {
   }
 
   void setConstraints(const std::vector<SparseSymmetricMatrix>& A) {
-    full.resize(A.size());
+    std::size_t count = 0;
+    for (const SparseSymmetricMatrix& A_k : A) count += 2 * A_k.entries.size();
+    terms.resize(count);
+    term_offsets.resize(A.size() + 1);
+    FullEntry* next = terms.data();
     for (std::size_t k = 0; k < A.size(); ++k) {
-      full[k].clear();
+      term_offsets[k] = static_cast<int>(next - terms.data());
       for (const SparseSymmetricMatrix::Entry& e : A[k].entries) {
-        full[k].push_back({e.row, e.col, e.value, e.row * n_ + e.col});
-        if (e.row != e.col) full[k].push_back({e.col, e.row, e.value, e.col * n_ + e.row});
+        *next++ = {e.row, e.col, e.value, e.row * n_ + e.col};
+        if (e.row != e.col) *next++ = {e.col, e.row, e.value, e.col * n_ + e.row};
       }
     }
+    term_offsets[A.size()] = static_cast<int>(next - terms.data());
+  }
+
+  // The nonzeros of A_k, both triangles.
+  struct TermRange {
+    const FullEntry* first;
+    const FullEntry* last;
+    const FullEntry* begin() const { return first; }
+    const FullEntry* end() const { return last; }
+    int size() const { return static_cast<int>(last - first); }
+  };
+  TermRange full(int k) const {
+    return {terms.data() + term_offsets[static_cast<std::size_t>(k)],
+            terms.data() + term_offsets[static_cast<std::size_t>(k) + 1]};
   }
 
   // product = left right. At the fixed size each column of the product is summed in
@@ -153,7 +172,7 @@ struct Iterates {
   void applyA(const Matrix& M, Eigen::VectorXd& out) const {
     for (int k = 0; k < m_; ++k) {
       double sum = 0.0;
-      for (const FullEntry& e : full[k]) sum += e.value * M.data()[e.transposed];
+      for (const FullEntry& e : full(k)) sum += e.value * M.data()[e.transposed];
       out(k) = sum;
     }
   }
@@ -162,7 +181,7 @@ struct Iterates {
   void applyAdjoint(const Eigen::VectorXd& v, Matrix& Y) const {
     Y.setZero();
     for (int k = 0; k < m_; ++k) {
-      for (const FullEntry& e : full[k]) Y(e.row, e.col) += v(k) * e.value;
+      for (const FullEntry& e : full(k)) Y(e.row, e.col) += v(k) * e.value;
     }
   }
 
@@ -173,7 +192,7 @@ struct Iterates {
       formSandwich(l);
       for (int k = l; k < m_; ++k) {
         double sum = 0.0;
-        for (const FullEntry& a : full[k]) sum += a.value * B.data()[a.transposed];
+        for (const FullEntry& a : full(k)) sum += a.value * B.data()[a.transposed];
         schur(k, l) = sum;
         schur(l, k) = sum;
       }
@@ -189,13 +208,12 @@ struct Iterates {
     if constexpr (N == Eigen::Dynamic) {
       for (int j = 0; j < n_; ++j) {
         B.col(j).setZero();
-        for (const FullEntry& e : full[l]) B.col(j) += (e.value * S_inv(e.col, j)) * X.col(e.row);
+        for (const FullEntry& e : full(l)) B.col(j) += (e.value * S_inv(e.col, j)) * X.col(e.row);
       }
     } else {
 #if CERTREG_HAVE_AVX2_KERNELS
       if (use_avx2) {
-        sdp_kernels::sandwichAvx2(full[l].data(), static_cast<int>(full[l].size()), X.data(),
-                                  S_inv.data(), B.data());
+        sdp_kernels::sandwichAvx2(full(l).first, full(l).size(), X.data(), S_inv.data(), B.data());
         return;
       }
 #endif
@@ -203,7 +221,7 @@ struct Iterates {
       for (int j = 0; j < N; j += 2) {
         Vector first = Vector::Zero();
         Vector second = Vector::Zero();
-        for (const FullEntry& e : full[l]) {
+        for (const FullEntry& e : full(l)) {
           const auto x = X.col(e.row);
           first += (e.value * S_inv(e.col, j)) * x;
           second += (e.value * S_inv(e.col, j + 1)) * x;
@@ -227,6 +245,7 @@ struct Iterates {
       const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> in_place(schur_factor);
       factored = in_place.info() == Eigen::Success;
     }
+    schur_factored = factored;
     if (!factored) return false;
     schur_factor_transposed = schur_factor.transpose();
     schur_reciprocal_diagonal = schur_factor.diagonal().cwiseInverse();
@@ -465,13 +484,14 @@ struct Iterates {
     double previous_merit = std::numeric_limits<double>::infinity();
     bool not_positive = false;  // the tolerances met with Z + tau I not PSD
     bool accepted = false;      // X, S and y hold a point that met the tolerances
+    polish_projected = false;
     for (int step = 0;; ++step) {
       applyAdjoint(p.y, p.Z);
       p.Z = C - p.Z;
       p.Zv.noalias() = p.Z * p.v;
       p.W.setZero();
       for (int k = 0; k < m_; ++k) {
-        for (const FullEntry& e : full[k]) p.W(e.row, k) += e.value * p.v(e.col);
+        for (const FullEntry& e : full(k)) p.W(e.row, k) += e.value * p.v(e.col);
         p.F(k) = p.W.col(k).dot(p.v) - b(k);  // v^T A_k v - b_k
       }
       p.work.noalias() = C * p.v;
@@ -486,7 +506,12 @@ struct Iterates {
         p.residual = p.Z;
         p.residual.diagonal().array() += tau;
         llt_S.compute(p.residual);
-        if (llt_S.info() == Eigen::Success) {
+        bool positive = llt_S.info() == Eigen::Success;
+        if (!positive && projectMultipliers(C, b, primal_objective, tau, settings)) {
+          positive = true;
+          polish_projected = true;
+        }
+        if (positive) {
           X.noalias() = p.v * p.v.transpose();
           S = p.residual;
           y = p.y;
@@ -508,49 +533,101 @@ struct Iterates {
     }
   }
 
+  // The multipliers of a rank-one point v v^T are not unique when W = [A_1 v ... A_m v] has a
+  // kernel (redundant constraints, as in the strengthened relaxation): every y with W y = C v
+  // has (C - A^T y) v = 0 and, v v^T feasible, about the same dual objective. Newton's least-norm
+  // steps can end at one whose C - A^T y is indefinite beside others that are PSD. This takes
+  // the interior-point iterate's y, whose S is positive definite, to that set along the metric of
+  // the last Schur complement H (the barrier's local norm, which keeps S nearest the interior):
+  //   y' = y + H^-1 W^T (W H^-1 W^T)^+ (C - A^T y) v,
+  // and is true, with p.y = y' and p.residual = C - A^T y' + tau I, when y' meets the gap
+  // tolerance and C - A^T y' + tau I is PSD by a Cholesky factorisation. False when there is no
+  // factored H (no interior-point iteration yet) or it fails, leaving p.y alone.
+  bool projectMultipliers(const Matrix& C, const Eigen::VectorXd& b, double primal_objective,
+                          double tau, const SdpSettings& settings) {
+    if (!schur_factored) return false;
+    RankOnePolish& p = polish;
+    for (int row = 0; row < n_; ++row) {  // H^-1 W^T, a column (a row of W) at a time
+      p.F_work = p.W.row(row).transpose();
+      solveSchur(p.F_work, p.y_work);
+      p.inverse_H_Wt.col(row) = p.y_work;
+    }
+    p.residual.noalias() = p.W * p.inverse_H_Wt;  // W H^-1 W^T
+    const int rank = factorPivoted(p.residual);
+    if (rank == 0) return false;
+    applyAdjoint(y, p.residual);
+    p.residual = C - p.residual;
+    p.work.noalias() = p.residual * p.v;
+    solveOnPivots(rank, p.work);
+    p.y_work.noalias() = y + p.inverse_H_Wt * p.work;
+    if (relativeGap(primal_objective, b.dot(p.y_work)) > settings.gap_tolerance) return false;
+    applyAdjoint(p.y_work, p.residual);
+    p.residual = C - p.residual;
+    p.residual.diagonal().array() += tau;
+    llt_S.compute(p.residual);
+    if (llt_S.info() != Eigen::Success) return false;
+    p.y = p.y_work;
+    return true;
+  }
+
+  // Pivoted Cholesky factorisation of a PSD M ~ L L^T, in place (M is overwritten): columns
+  // while M's remaining diagonal exceeds kRankThreshold of its largest. L's rows at the pivots P
+  // form a lower triangular L_P with M(P, P) = L_P L_P^T. Returns the rank, the number of
+  // pivots (p.L, p.pivots).
+  int factorPivoted(Matrix& M) {
+    RankOnePolish& p = polish;
+    const double floor = kRankThreshold * M.diagonal().maxCoeff();
+    int rank = 0;
+    for (; rank < n_; ++rank) {
+      Eigen::Index pivot = 0;
+      const double largest = M.diagonal().maxCoeff(&pivot);
+      if (!(largest > floor)) break;
+      p.L.col(rank) = M.col(pivot) / std::sqrt(largest);
+      M.noalias() -= p.L.col(rank) * p.L.col(rank).transpose();
+      M.row(pivot).setZero();
+      M.col(pivot).setZero();
+      p.pivots[static_cast<std::size_t>(rank)] = static_cast<int>(pivot);
+    }
+    return rank;
+  }
+
+  double pivotedFactor(int k, int j) const {  // L_P(k, j)
+    return polish.L(polish.pivots[static_cast<std::size_t>(k)], j);
+  }
+
+  // g = x, for the factor of factorPivoted: where only M's range matters (x solves M x = g up
+  // to ker M), the solution that is zero off P, x_P = L_P^-T L_P^-1 g_P.
+  void solveOnPivots(int rank, Vector& g) {
+    RankOnePolish& p = polish;
+    for (int k = 0; k < rank; ++k) {  // L_P z = g_P
+      double sum = g(p.pivots[static_cast<std::size_t>(k)]);
+      for (int j = 0; j < k; ++j) sum -= pivotedFactor(k, j) * p.coefficients(j);
+      p.coefficients(k) = sum / pivotedFactor(k, k);
+    }
+    for (int k = rank - 1; k >= 0; --k) {  // L_P^T x_P = z
+      double sum = p.coefficients(k);
+      for (int j = k + 1; j < rank; ++j) sum -= pivotedFactor(j, k) * p.coefficients(j);
+      p.coefficients(k) = sum / pivotedFactor(k, k);
+    }
+    g.setZero();
+    for (int k = 0; k < rank; ++k) g(p.pivots[static_cast<std::size_t>(k)]) = p.coefficients(k);
+  }
+
   // One step of the polish's Newton iteration at (p.v, p.y), with p.Z, p.W and p.F formed
-  // there. Pivoted Cholesky G ~ L L^T (columns while G's remaining diagonal exceeds
-  // kRankThreshold of its largest) gives G's rank, and L's rows at the pivots P form a lower
-  // triangular L_P with G(P, P) = L_P L_P^T. Where only W^T x matters (x solves G x = g up to
-  // ker G = ker W^T = T), x is taken zero off P: x_P = L_P^-T L_P^-1 g_P. That leaves dv_N with
-  // a part in T, which the T equation then fixes, so dv is the least-norm split's step; and
-  // dy = W^T x is the least-norm one. False when U^T Z U is not numerically positive definite.
+  // there. G's pivoted Cholesky factorisation (factorPivoted) gives its rank and, where only
+  // W^T x matters (x solves G x = g up to ker G = ker W^T = T), x zero off the pivots P
+  // (solveOnPivots). That leaves dv_N with a part in T, which the T equation then fixes, so dv
+  // is the least-norm split's step; and dy = W^T x is the least-norm one. False when U^T Z U is
+  // not numerically positive definite.
   bool newtonStep() {
     RankOnePolish& p = polish;
     p.residual.setZero();  // G = sum_k (A_k v) (A_k v)^T, a vectorised column update each
     for (int k = 0; k < m_; ++k) p.residual.noalias() += p.W.col(k) * p.W.col(k).transpose();
-    const double floor = kRankThreshold * p.residual.diagonal().maxCoeff();
-    int rank = 0;
-    for (; rank < n_; ++rank) {
-      Eigen::Index pivot = 0;
-      const double largest = p.residual.diagonal().maxCoeff(&pivot);
-      if (!(largest > floor)) break;
-      p.L.col(rank) = p.residual.col(pivot) / std::sqrt(largest);
-      p.residual.noalias() -= p.L.col(rank) * p.L.col(rank).transpose();
-      p.residual.row(pivot).setZero();
-      p.residual.col(pivot).setZero();
-      p.pivots[static_cast<std::size_t>(rank)] = static_cast<int>(pivot);
-    }
+    const int rank = factorPivoted(p.residual);
     if (rank == 0) return false;
-    auto L_P = [&](int k, int j) { return p.L(p.pivots[static_cast<std::size_t>(k)], j); };
-    // g = x, the solution of G x = g that is zero off P.
-    auto solveOnPivots = [&](Vector& g) {
-      for (int k = 0; k < rank; ++k) {  // L_P z = g_P
-        double sum = g(p.pivots[static_cast<std::size_t>(k)]);
-        for (int j = 0; j < k; ++j) sum -= L_P(k, j) * p.coefficients(j);
-        p.coefficients(k) = sum / L_P(k, k);
-      }
-      for (int k = rank - 1; k >= 0; --k) {  // L_P^T x_P = z
-        double sum = p.coefficients(k);
-        for (int j = k + 1; j < rank; ++j) sum -= L_P(j, k) * p.coefficients(j);
-        p.coefficients(k) = sum / L_P(k, k);
-      }
-      g.setZero();
-      for (int k = 0; k < rank; ++k) g(p.pivots[static_cast<std::size_t>(k)]) = p.coefficients(k);
-    };
     p.dv.setZero();  // W F, and below W^T x, a column at a time at the fixed size
     for (int k = 0; k < m_; ++k) p.dv += p.F(k) * p.W.col(k);
-    solveOnPivots(p.dv);
+    solveOnPivots(rank, p.dv);
     p.dv *= -0.5;
     // T = ker(L^T): for each index q off P, u_q = 1 at q, 0 at the other indices off P, and on
     // P the solution of L_P^T u_P = -L(q, :)^T.
@@ -567,9 +644,9 @@ struct Iterates {
         for (int k = rank - 1; k >= 0; --k) {
           double sum = -p.L(q, k);
           for (int j = k + 1; j < rank; ++j) {
-            sum -= L_P(j, k) * u(p.pivots[static_cast<std::size_t>(j)]);
+            sum -= pivotedFactor(j, k) * u(p.pivots[static_cast<std::size_t>(j)]);
           }
-          u(p.pivots[static_cast<std::size_t>(k)]) = sum / L_P(k, k);
+          u(p.pivots[static_cast<std::size_t>(k)]) = sum / pivotedFactor(k, k);
         }
       }
       const auto U = p.U.leftCols(tangent);
@@ -587,27 +664,31 @@ struct Iterates {
     }
     p.v += p.dv;
     p.work.noalias() = p.Z * p.v;
-    solveOnPivots(p.work);
+    solveOnPivots(rank, p.work);
     for (int k = 0; k < m_; ++k) p.y(k) += p.W.col(k).dot(p.work);
     return true;
   }
 
   static constexpr double kRankOneTail = 0.1;     // trace(X) - lambda_1 <= 0.1 lambda_1
-  static constexpr double kRankThreshold = 1e-4;  // G's rank: diagonal above 1e-4 of its largest
+  static constexpr double kRankThreshold = 1e-4;  // rank: diagonal above 1e-4 of its largest
   struct RankOnePolish {
     Matrix Z, residual, L, hessian, U;
     Vector v, Zv, dv, trial, work, coefficients;
-    Eigen::VectorXd y, F;
+    Eigen::VectorXd y, F, y_work, F_work;
     Eigen::Matrix<double, N, Eigen::Dynamic> W;
+    Eigen::Matrix<double, Eigen::Dynamic, N> inverse_H_Wt;  // H^-1 W^T
     std::vector<int> pivots;
     std::vector<char> is_pivot;
   };
   RankOnePolish polish;
+  bool schur_factored = false;    // schur_factor holds the last Schur complement's factor
+  bool polish_projected = false;  // the last polish took a point with projected multipliers
 
   int n_ = -1;
   int m_ = -1;
-  bool use_avx2 = false;                     // SdpKernels::kFastest on a CPU with AVX2 and FMA
-  std::vector<std::vector<FullEntry>> full;  // both triangles of every A_k
+  bool use_avx2 = false;          // SdpKernels::kFastest on a CPU with AVX2 and FMA
+  std::vector<FullEntry> terms;   // both triangles of every A_k, A_0's first
+  std::vector<int> term_offsets;  // A_k's in terms[term_offsets[k], term_offsets[k + 1])
   Matrix X, S, S_inv, U_X, U_S, Rd, G, K, B, dX, dS, dX_aff, dS_aff, T1, T2, reduced, best_X,
       best_S;
   Eigen::VectorXd y, dy, rp, base, A_S_inv, rhs, Av, refinement, best_y;
@@ -633,6 +714,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
   const int m = static_cast<int>(problem.A.size());
   w.resize(n, m);
   w.setConstraints(problem.A);
+  w.schur_factored = false;
   w.use_avx2 = settings.kernels == SdpKernels::kFastest && sdp_kernels::haveAvx2();
   const Matrix C = problem.C;
   const Eigen::VectorXd& b = problem.b;
@@ -645,12 +727,13 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
   double eta = 1.0 + norm_C;
   for (int k = 0; k < m; ++k) {
     double norm_A = 0.0;
-    for (const auto& e : w.full[k]) norm_A += e.value * e.value;
+    for (const auto& e : w.full(k)) norm_A += e.value * e.value;
     norm_A = std::sqrt(norm_A);
     xi = std::max(xi, sqrt_n * (1.0 + std::abs(b(k))) / (1.0 + norm_A));
     eta = std::max(eta, 1.0 + norm_A);
   }
   eta /= sqrt_n;
+  bool factors_current = false;  // llt_X and llt_S hold the factors of X and S
   w.X = xi * Matrix::Identity(n, n);
   w.S = eta * Matrix::Identity(n, n);
   w.y.setZero();
@@ -666,6 +749,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
       w.X = w.T2;
       w.S = w.T1;
       w.y = problem.start_y;
+      factors_current = true;
     }
   }
 
@@ -743,8 +827,10 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     const double merit = std::max({relative_gap, primal_infeasibility, dual_infeasibility});
     if (settings.rank_one_polish && merit <= settings.polish_start && merit <= next_polish_merit) {
       const auto outcome = w.polishRankOne(C, b, norm_b, norm_C, settings, solution.polish_steps);
+      factors_current = false;  // the polish factors its own matrices in llt_S
       if (outcome == Iterates<N>::PolishOutcome::kPolished) {
         solution.polished = true;
+        solution.multipliers_projected = w.polish_projected;
         return finish(SdpStatus::kOptimal, iteration, false);
       }
       // A rank-one point with C - A^T y not PSD is a stationary point that is not optimal (an
@@ -761,11 +847,14 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
       return finish(SdpStatus::kIterationLimit, iteration, true);
     }
 
-    w.llt_S.compute(w.S);
-    w.llt_X.compute(w.X);
-    if (w.llt_S.info() != Eigen::Success || w.llt_X.info() != Eigen::Success) {
-      return finish(failure(), iteration, true);
+    if (!factors_current) {
+      w.llt_S.compute(w.S);
+      w.llt_X.compute(w.X);
+      if (w.llt_S.info() != Eigen::Success || w.llt_X.info() != Eigen::Success) {
+        return finish(failure(), iteration, true);
+      }
     }
+    factors_current = false;
     w.invertTransposedLower(w.llt_S.matrixL(), w.U_S);
     w.invertTransposedLower(w.llt_X.matrixL(), w.U_X);
     w.formInverseOfS();

@@ -259,6 +259,47 @@ TEST(Relaxation, RankOnePolishReachesTheInteriorPointOptima) {
   }
 }
 
+TEST(Relaxation, RankOnePolishProjectsIndefiniteMultipliersOntoPsdOnes) {
+  // At a rank-one point of the strengthened relaxation the multipliers are not unique, and
+  // Newton's least-norm steps can end at a y with C - A^T y indefinite although the point is
+  // optimal. Then the polish projects the interior-point iterate's y onto the point's
+  // multipliers: on these problems it does so 3 times at each tolerance (the same problems are
+  // left to more interior-point iterations without it), and every such solution is optimal,
+  // checked independently: the reference objective, X of rank one, and C - A^T y PSD to tau by
+  // an eigensolver.
+  std::mt19937_64 rng(13);
+  SdpSettings reference_settings;  // 1e-10
+  reference_settings.rank_one_polish = false;
+  SdpSolver reference_solver(reference_settings);
+  std::vector<SdpProblem> problems;
+  for (int i = 0; i < 40; ++i) {
+    problems.push_back(randomRegistrationSdp(i, 0.01 * std::pow(10.0, i % 6), rng));
+  }
+  for (const double tolerance : {1e-4, 1e-9}) {
+    SdpSolver solver(SdpSettings{tolerance, tolerance});
+    int projected = 0;
+    for (std::size_t i = 0; i < problems.size(); ++i) {
+      const SdpSolution solution = solver.solve(problems[i]);
+      ASSERT_EQ(solution.status, SdpStatus::kOptimal) << "problem " << i;
+      if (!solution.multipliers_projected) continue;
+      ++projected;
+      EXPECT_TRUE(solution.polished);
+      const SdpSolution reference = reference_solver.solve(problems[i]);
+      EXPECT_NEAR(solution.primal_objective, reference.primal_objective,
+                  (2.0 * tolerance + 1e-10) * (1.0 + std::abs(reference.primal_objective)))
+          << "problem " << i;
+      EXPECT_LE(solution.relative_gap, tolerance);
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> X(solution.X);
+      EXPECT_LE(std::abs(X.eigenvalues()(8)), 1e-12 * X.eigenvalues()(9)) << "problem " << i;
+      const double tau = tolerance * (1.0 + problems[i].C.norm()) / (2.0 * std::sqrt(10.0));
+      const Eigen::MatrixXd Z = dualMatrix(problems[i], solution.y);
+      EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Z).eigenvalues()(0), -tau)
+          << "problem " << i;
+    }
+    EXPECT_GE(projected, 2) << "tolerance " << tolerance;
+  }
+}
+
 TEST(Relaxation, RankOnePolishGoesOnToItsOwnTolerance) {
   // Solved to 1e-4 with polish_tolerance 1e-13, the polished solutions are accurate to about
   // rounding: gap and infeasibilities, and C - A^T y's smallest eigenvalue (an eigensolver's).

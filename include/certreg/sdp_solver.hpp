@@ -63,7 +63,12 @@ struct SdpSettings {
   // (1 + ||C||) / (2 sqrt(n)) (a dual infeasibility of half the tolerance); otherwise the
   // interior-point iterations go on from where they were, and it is tried again once the merit
   // (the largest of the three) has halved since the last attempt, or fallen a hundredfold when
-  // that attempt ended at a rank-one point whose C - A^T y is not PSD (not optimal).
+  // that attempt ended at a rank-one point whose C - A^T y is not PSD (not optimal). The
+  // multipliers of a rank-one point are not unique when the constraints are redundant there (as
+  // in the strengthened relaxation), and Newton's least-norm steps can end at ones with C - A^T y
+  // indefinite beside PSD ones: then the interior-point iterate's y is projected onto the
+  // multipliers of the polished point in the metric of the last Schur complement, and that point
+  // is taken when the projection passes the same tests.
   bool rank_one_polish = true;
   double polish_start = 0.3;
   int max_polish_steps = 5;
@@ -93,11 +98,12 @@ struct SdpSolution {
   double primal_objective = 0.0;
   double dual_objective = 0.0;
   double relative_gap = 0.0;
-  double primal_infeasibility = 0.0;  // ||A(X) - b|| / (1 + ||b||)
-  double dual_infeasibility = 0.0;    // ||C - S - A^T y|| / (1 + ||C||)
-  int iterations = 0;                 // interior-point iterations
-  int polish_steps = 0;               // Newton steps of the rank-one polish, all attempts
-  bool polished = false;              // the solution is the rank-one polish's
+  double primal_infeasibility = 0.0;   // ||A(X) - b|| / (1 + ||b||)
+  double dual_infeasibility = 0.0;     // ||C - S - A^T y|| / (1 + ||C||)
+  int iterations = 0;                  // interior-point iterations
+  int polish_steps = 0;                // Newton steps of the rank-one polish, all attempts
+  bool polished = false;               // the solution is the rank-one polish's
+  bool multipliers_projected = false;  // the polish projected y (SdpSettings::rank_one_polish)
 };
 
 /// Primal-dual path-following interior-point method for small dense SDPs: HKM search direction,
