@@ -57,6 +57,14 @@ __attribute__((target("avx2,fma"))) void multiplyAvx2(const double* A, const dou
   }
 }
 
+__attribute__((target("avx2,fma"))) void gramAvx2(const double* W, int m, double* G) {
+  for (int j = 0; j < 10; ++j) {
+    Column sum = zeroColumn();
+    for (int k = 0; k < m; ++k) addScaled(W + 10 * k, W[10 * k + j], sum);
+    store(sum, G + 10 * j);
+  }
+}
+
 // Two columns at a time: two independent chains of additions, as in the portable kernel.
 __attribute__((target("avx2,fma"))) void sandwichAvx2(const Term* terms, int count, const double* X,
                                                       const double* S_inv, double* B) {

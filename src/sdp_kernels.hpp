@@ -32,6 +32,9 @@ bool haveAvx2();
 // C = A B over the nonzeros of B that `shape` allows.
 void multiplyAvx2(const double* A, const double* B, double* C, Shape shape);
 
+// G = W W^T for a column-major 10 x m W: column j of G sums W(j, k) W(:, k) over k.
+void gramAvx2(const double* W, int m, double* G);
+
 // B = X A S^-1 for A given by its `count` terms: column j of B sums, over the terms (r, s, a),
 // a S^-1(s, j) X(:, r).
 void sandwichAvx2(const Term* terms, int count, const double* X, const double* S_inv, double* B);

@@ -613,6 +613,27 @@ struct Iterates {
     for (int k = 0; k < rank; ++k) g(p.pivots[static_cast<std::size_t>(k)]) = p.coefficients(k);
   }
 
+  // G = W W^T = sum_k (A_k v) (A_k v)^T into polish.residual. At the fixed size a column of G
+  // at a time, summed in registers (a multiple of a column of W per k), as in multiply.
+  void formGram() {
+    RankOnePolish& p = polish;
+    if constexpr (N == Eigen::Dynamic) {
+      p.residual.noalias() = p.W.lazyProduct(p.W.transpose());
+    } else {
+#if CERTREG_HAVE_AVX2_KERNELS
+      if (use_avx2) {
+        sdp_kernels::gramAvx2(p.W.data(), m_, p.residual.data());
+        return;
+      }
+#endif
+      for (int j = 0; j < N; ++j) {
+        Vector sum = p.W.col(0) * p.W(j, 0);
+        for (int k = 1; k < m_; ++k) sum += p.W.col(k) * p.W(j, k);
+        p.residual.col(j) = sum;
+      }
+    }
+  }
+
   // One step of the polish's Newton iteration at (p.v, p.y), with p.Z, p.W and p.F formed
   // there. G's pivoted Cholesky factorisation (factorPivoted) gives its rank and, where only
   // W^T x matters (x solves G x = g up to ker G = ker W^T = T), x zero off the pivots P
@@ -621,8 +642,7 @@ struct Iterates {
   // not numerically positive definite.
   bool newtonStep() {
     RankOnePolish& p = polish;
-    p.residual.setZero();  // G = sum_k (A_k v) (A_k v)^T, a vectorised column update each
-    for (int k = 0; k < m_; ++k) p.residual.noalias() += p.W.col(k) * p.W.col(k).transpose();
+    formGram();  // G = W W^T into p.residual
     const int rank = factorPivoted(p.residual);
     if (rank == 0) return false;
     p.dv.setZero();  // W F, and below W^T x, a column at a time at the fixed size
