@@ -77,11 +77,11 @@ struct Iterates {
     n_ = n;
     m_ = m;
     for (Matrix* M : {&X, &S, &S_inv, &U_X, &U_S, &Rd, &G, &K, &B, &dX, &dS, &dX_aff, &dS_aff, &T1,
-                      &T2, &reduced, &best_X, &best_S}) {
+                      &T2, &reduced, &best_X, &best_S, &polish_X}) {
       M->resize(n, n);
     }
     for (Eigen::VectorXd* v :
-         {&y, &dy, &rp, &base, &A_S_inv, &rhs, &Av, &refinement, &correction, &best_y}) {
+         {&y, &dy, &rp, &base, &A_S_inv, &rhs, &Av, &refinement, &correction, &best_y, &polish_y}) {
       v->resize(m);
     }
     for (Vector* v :
@@ -446,7 +446,7 @@ struct Iterates {
   }
 
   // The rank-one polish (SdpSettings::rank_one_polish): Newton's method on
-  // F(v, y) = (A(v v^T) - b, Z(y) v), Z(y) = C - A^T y, from v v^T ~ X and the current y. Its
+  // F(v, y) = (A(v v^T) - b, Z(y) v), Z(y) = C - A^T y, from v v^T ~ polish_X and polish_y. Its
   // Jacobian [[2 W^T, 0], [Z, -W]], W = [A_1 v ... A_m v], is singular at a solution: W^T has a
   // kernel T (directions along which A(v v^T) stays b to first order) and W one (the
   // multipliers that leave Z v alone). The step is the least-norm one on those splits:
@@ -454,7 +454,7 @@ struct Iterates {
   //   dv_T = -U (U^T Z U)^-1 U^T Z (v + dv_N), U a basis of T: Z (v + dv) = 0 along T;
   //   dy = W^T G^+ Z (v + dv): the least-norm change of y that zeroes the rest of Z v.
   // It converges quadratically when v v^T is the solution and Z's other eigenvalues are
-  // positive (strict complementarity), and keeps y near the interior-point iterate. kPolished
+  // positive (strict complementarity), and keeps y near where it started. kPolished
   // when it reaches the tolerances with Z + tau I PSD, and then X, y and S hold its solution
   // (from there it goes on while the merit exceeds polish_tolerance and still halves, and X, y
   // and S hold the last point that passed). Otherwise X, y and S are untouched: kNotPositive when
@@ -465,21 +465,22 @@ struct Iterates {
   PolishOutcome polishRankOne(const Matrix& C, const Eigen::VectorXd& b, double norm_b,
                               double norm_C, const SdpSettings& settings, int& steps) {
     RankOnePolish& p = polish;
-    // v: X's leading eigenvector by power iteration from its largest column; the rest of
-    // X's trace must be small beside that eigenvalue.
+    // v: polish_X's leading eigenvector by power iteration from its largest column; the rest of
+    // its trace must be small beside that eigenvalue.
+    const Matrix& start = polish_X;
     Eigen::Index largest = 0;
-    const double trace = X.diagonal().maxCoeff(&largest) > 0.0 ? X.trace() : 0.0;
+    const double trace = start.diagonal().maxCoeff(&largest) > 0.0 ? start.trace() : 0.0;
     if (!(trace > 0.0)) return PolishOutcome::kStopped;
-    p.v = X.col(largest).normalized();
+    p.v = start.col(largest).normalized();
     for (int i = 0; i < 3; ++i) {
-      p.work.noalias() = X * p.v;
+      p.work.noalias() = start * p.v;
       p.v = p.work.normalized();
     }
-    p.work.noalias() = X * p.v;
+    p.work.noalias() = start * p.v;
     const double leading = p.v.dot(p.work);
     if (!(trace - leading <= kRankOneTail * leading)) return PolishOutcome::kStopped;
     p.v *= std::sqrt(leading);
-    p.y = y;
+    p.y = polish_y;
     const double tau = settings.feasibility_tolerance * (1.0 + norm_C) / (2.0 * std::sqrt(n_));
     double previous_merit = std::numeric_limits<double>::infinity();
     bool not_positive = false;  // the tolerances met with Z + tau I not PSD
@@ -689,7 +690,7 @@ struct Iterates {
     return true;
   }
 
-  static constexpr double kRankOneTail = 0.1;     // trace(X) - lambda_1 <= 0.1 lambda_1
+  static constexpr double kRankOneTail = 0.3;     // trace - lambda_1 <= 0.3 lambda_1
   static constexpr double kRankThreshold = 1e-4;  // rank: diagonal above 1e-4 of its largest
   struct RankOnePolish {
     Matrix Z, residual, L, hessian, U;
@@ -701,6 +702,8 @@ struct Iterates {
     std::vector<char> is_pivot;
   };
   RankOnePolish polish;
+  Matrix polish_X;                // the polish's start: v from its leading eigenpair
+  Eigen::VectorXd polish_y;       // and its multipliers
   bool schur_factored = false;    // schur_factor holds the last Schur complement's factor
   bool polish_projected = false;  // the last polish took a point with projected multipliers
 
@@ -845,20 +848,6 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
       return finish(SdpStatus::kDualInfeasible, iteration, false);
     }
     const double merit = std::max({relative_gap, primal_infeasibility, dual_infeasibility});
-    if (settings.rank_one_polish && merit <= settings.polish_start && merit <= next_polish_merit) {
-      const auto outcome = w.polishRankOne(C, b, norm_b, norm_C, settings, solution.polish_steps);
-      factors_current = false;  // the polish factors its own matrices in llt_S
-      if (outcome == Iterates<N>::PolishOutcome::kPolished) {
-        solution.polished = true;
-        solution.multipliers_projected = w.polish_projected;
-        return finish(SdpStatus::kOptimal, iteration, false);
-      }
-      // A rank-one point with C - A^T y not PSD is a stationary point that is not optimal (an
-      // early attempt may reach one on a tight SDP too); a relaxation that is not tight leads
-      // there again and again, so the next attempt waits for a hundredfold smaller merit.
-      const bool not_positive = outcome == Iterates<N>::PolishOutcome::kNotPositive;
-      next_polish_merit = merit * (not_positive ? 0.01 : 0.5);
-    }
     keepBest(merit);
     if (iterations_without_progress >= settings.stall_iterations) {
       return finish(SdpStatus::kStalled, iteration, true);
@@ -936,6 +925,25 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     // rather than at the predictor's own: two eigenvalue bounds fewer per iteration, which
     // costs no iteration at moderate accuracy and about one at 1e-9 (certreg_bench).
     direction(0.0, false);
+    // The rank-one polish, from the predictor's full step X + dX_aff, y + dy_aff: that
+    // extrapolation toward the optimum is much nearer rank one than X (on the benchmark's SDPs
+    // after one iteration X's trace outside its leading eigenvalue is 0.5 to 2 of it, the
+    // step's 0.02 to 0.3), so the polish mostly takes over an iteration sooner.
+    if (settings.rank_one_polish && merit <= settings.polish_start && merit <= next_polish_merit) {
+      w.polish_X = w.X + w.dX;
+      w.polish_y = w.y + w.dy;
+      const auto outcome = w.polishRankOne(C, b, norm_b, norm_C, settings, solution.polish_steps);
+      if (outcome == Iterates<N>::PolishOutcome::kPolished) {
+        solution.polished = true;
+        solution.multipliers_projected = w.polish_projected;
+        return finish(SdpStatus::kOptimal, iteration + 1, false);
+      }
+      // A rank-one point with C - A^T y not PSD is a stationary point that is not optimal (an
+      // early attempt may reach one on a tight SDP too); a relaxation that is not tight leads
+      // there again and again, so the next attempt waits for a hundredfold smaller merit.
+      const bool not_positive = outcome == Iterates<N>::PolishOutcome::kNotPositive;
+      next_polish_merit = merit * (not_positive ? 0.01 : 0.5);
+    }
     const double alpha_p_aff = std::min(1.0, previous_alpha_p / settings.step_fraction);
     const double alpha_d_aff = std::min(1.0, previous_alpha_d / settings.step_fraction);
     const double mu_aff =

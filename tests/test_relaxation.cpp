@@ -214,7 +214,7 @@ TEST(Relaxation, SolverReachesTightTolerancesOnRegistrationSdps) {
 }
 
 TEST(Relaxation, RankOnePolishReachesTheInteriorPointOptima) {
-  // On tight registration SDPs the polish takes over after a few interior-point iterations: its
+  // On tight registration SDPs the polish takes over within a few interior-point iterations: its
   // optimum is the one the interior-point method alone reaches at 1e-10, its X has rank one,
   // and its S = C - A^T y + tau I and C - A^T y itself are PSD to the tolerance (checked here
   // by an eigensolver, independently of the Cholesky test the solver makes).
@@ -225,6 +225,7 @@ TEST(Relaxation, RankOnePolishReachesTheInteriorPointOptima) {
   for (const double tolerance : {1e-4, 1e-9}) {
     SdpSolver solver(SdpSettings{tolerance, tolerance});
     int polished = 0;
+    int polished_by_the_second_iteration = 0;
     int iterations = 0;
     int reference_iterations = 0;
     for (int i = 0; i < 40; ++i) {
@@ -243,6 +244,7 @@ TEST(Relaxation, RankOnePolishReachesTheInteriorPointOptima) {
       reference_iterations += reference.iterations;
       if (!solution.polished) continue;
       ++polished;
+      if (solution.iterations <= 2) ++polished_by_the_second_iteration;
       EXPECT_GT(solution.polish_steps, 0);
       const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> X(solution.X);
       EXPECT_LE(std::abs(X.eigenvalues()(8)), 1e-12 * X.eigenvalues()(9)) << "problem " << i;
@@ -256,6 +258,10 @@ TEST(Relaxation, RankOnePolishReachesTheInteriorPointOptima) {
     }
     EXPECT_GE(polished, tolerance < 1e-6 ? 36 : 30) << "tolerance " << tolerance;
     EXPECT_LT(iterations, reference_iterations / 2) << "tolerance " << tolerance;
+    // Started from the predictor's full step, the polish takes over within the second
+    // iteration on 23 and 20 of these 40 at 1e-4 and 1e-9 (from X itself, on 19 and 17).
+    EXPECT_GE(polished_by_the_second_iteration, tolerance < 1e-6 ? 19 : 21)
+        << "tolerance " << tolerance;
   }
 }
 

@@ -57,9 +57,10 @@ struct SdpSettings {
   double infeasibility_ratio = 1e8;   // ray detection threshold for infeasibility
   SdpKernels kernels = SdpKernels::kFastest;
   // Rank-one polish: once the relative gap and infeasibilities are all within polish_start and
-  // X is about rank one, Newton's method on the optimality conditions at rank one, X = v v^T:
-  // A(v v^T) = b and (C - A^T y) v = 0. Its point is taken only when it meets the tolerances
-  // with S = C - A^T y + tau I proved PSD by a Cholesky factorisation, tau = feasibility_tolerance
+  // the predictor's full step X + dX_aff is about rank one, Newton's method from there (and
+  // y + dy_aff) on the optimality conditions at rank one, X = v v^T: A(v v^T) = b and
+  // (C - A^T y) v = 0. Its point is taken only when it meets the tolerances with
+  // S = C - A^T y + tau I proved PSD by a Cholesky factorisation, tau = feasibility_tolerance
   // (1 + ||C||) / (2 sqrt(n)) (a dual infeasibility of half the tolerance); otherwise the
   // interior-point iterations go on from where they were, and it is tried again once the merit
   // (the largest of the three) has halved since the last attempt, or fallen a hundredfold when
@@ -71,7 +72,7 @@ struct SdpSettings {
   // is taken when the projection passes the same tests.
   bool rank_one_polish = true;
   double polish_start = 0.3;
-  int max_polish_steps = 5;
+  int max_polish_steps = 7;
   // Once the tolerances are met, the polish goes on while its merit exceeds polish_tolerance
   // and each step still halves it (within max_polish_steps): C - A^T y then accurate to
   // rounding rather than to the tolerances, as a certificate at a cost about zero needs. By
