@@ -100,9 +100,9 @@ struct Iterates {
          {&polish.v, &polish.Zv, &polish.dv, &polish.trial, &polish.work, &polish.coefficients}) {
       v->resize(n);
     }
-    for (Eigen::VectorXd* v : {&polish.y, &polish.F, &polish.y_work, &polish.F_work}) v->resize(m);
+    for (Eigen::VectorXd* v : {&polish.y, &polish.F, &polish.y_work}) v->resize(m);
     polish.W.resize(n, m);
-    polish.inverse_H_Wt.resize(m, n);
+    polish.scaled_Wt.resize(m, n);
     polish.pivots.resize(static_cast<std::size_t>(n));
     polish.is_pivot.resize(static_cast<std::size_t>(n));
     schur.resize(m, m);
@@ -548,19 +548,19 @@ struct Iterates {
                           double tau, const SdpSettings& settings) {
     if (!schur_factored) return false;
     RankOnePolish& p = polish;
-    for (int row = 0; row < n_; ++row) {  // H^-1 W^T, a column (a row of W) at a time
-      p.F_work = p.W.row(row).transpose();
-      solveSchur(p.F_work, p.y_work);
-      p.inverse_H_Wt.col(row) = p.y_work;
-    }
-    p.residual.noalias() = p.W * p.inverse_H_Wt;  // W H^-1 W^T
+    // With H = L L^T: K = L^-1 W^T, W H^-1 W^T = K^T K and H^-1 W^T x = L^-T (K x).
+    p.scaled_Wt = p.W.transpose();
+    schur_factor.triangularView<Eigen::Lower>().solveInPlace(p.scaled_Wt);
+    p.residual.noalias() = p.scaled_Wt.transpose() * p.scaled_Wt;
     const int rank = factorPivoted(p.residual);
     if (rank == 0) return false;
     applyAdjoint(y, p.residual);
     p.residual = C - p.residual;
     p.work.noalias() = p.residual * p.v;
     solveOnPivots(rank, p.work);
-    p.y_work.noalias() = y + p.inverse_H_Wt * p.work;
+    p.y_work.noalias() = p.scaled_Wt * p.work;
+    schur_factor.transpose().triangularView<Eigen::Upper>().solveInPlace(p.y_work);
+    p.y_work += y;
     if (relativeGap(primal_objective, b.dot(p.y_work)) > settings.gap_tolerance) return false;
     applyAdjoint(p.y_work, p.residual);
     p.residual = C - p.residual;
@@ -695,9 +695,9 @@ struct Iterates {
   struct RankOnePolish {
     Matrix Z, residual, L, hessian, U;
     Vector v, Zv, dv, trial, work, coefficients;
-    Eigen::VectorXd y, F, y_work, F_work;
+    Eigen::VectorXd y, F, y_work;
     Eigen::Matrix<double, N, Eigen::Dynamic> W;
-    Eigen::Matrix<double, Eigen::Dynamic, N> inverse_H_Wt;  // H^-1 W^T
+    Eigen::Matrix<double, Eigen::Dynamic, N> scaled_Wt;  // L^-1 W^T, H = L L^T
     std::vector<int> pivots;
     std::vector<char> is_pivot;
   };
