@@ -940,9 +940,10 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
       }
       // A rank-one point with C - A^T y not PSD is a stationary point that is not optimal (an
       // early attempt may reach one on a tight SDP too); a relaxation that is not tight leads
-      // there again and again, so the next attempt waits for a hundredfold smaller merit.
+      // there again and again, at several Newton steps an attempt, so the next attempt waits for
+      // a merit smaller by 1e4.
       const bool not_positive = outcome == Iterates<N>::PolishOutcome::kNotPositive;
-      next_polish_merit = merit * (not_positive ? 0.01 : 0.5);
+      next_polish_merit = merit * (not_positive ? 1e-4 : 0.5);
     }
     const double alpha_p_aff = std::min(1.0, previous_alpha_p / settings.step_fraction);
     const double alpha_d_aff = std::min(1.0, previous_alpha_d / settings.step_fraction);

@@ -63,7 +63,7 @@ struct SdpSettings {
   // S = C - A^T y + tau I proved PSD by a Cholesky factorisation, tau = feasibility_tolerance
   // (1 + ||C||) / (2 sqrt(n)) (a dual infeasibility of half the tolerance); otherwise the
   // interior-point iterations go on from where they were, and it is tried again once the merit
-  // (the largest of the three) has halved since the last attempt, or fallen a hundredfold when
+  // (the largest of the three) has halved since the last attempt, or fallen by 1e4 when
   // that attempt ended at a rank-one point whose C - A^T y is not PSD (not optimal). The
   // multipliers of a rank-one point are not unique when the constraints are redundant there (as
   // in the strengthened relaxation), and Newton's least-norm steps can end at ones with C - A^T y
