@@ -245,7 +245,6 @@ struct Iterates {
       const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> in_place(schur_factor);
       factored = in_place.info() == Eigen::Success;
     }
-    schur_factored = factored;
     if (!factored) return false;
     schur_factor_transposed = schur_factor.transpose();
     schur_reciprocal_diagonal = schur_factor.diagonal().cwiseInverse();
@@ -539,14 +538,14 @@ struct Iterates {
   // has (C - A^T y) v = 0 and, v v^T feasible, about the same dual objective. Newton's least-norm
   // steps can end at one whose C - A^T y is indefinite beside others that are PSD. This takes
   // the interior-point iterate's y, whose S is positive definite, to that set along the metric of
-  // the last Schur complement H (the barrier's local norm, which keeps S nearest the interior):
+  // this iteration's Schur complement H (the barrier's local norm, which keeps S nearest the
+  // interior; the polish runs after H's factorisation):
   //   y' = y + H^-1 W^T (W H^-1 W^T)^+ (C - A^T y) v,
   // and is true, with p.y = y' and p.residual = C - A^T y' + tau I, when y' meets the gap
-  // tolerance and C - A^T y' + tau I is PSD by a Cholesky factorisation. False when there is no
-  // factored H (no interior-point iteration yet) or it fails, leaving p.y alone.
+  // tolerance and C - A^T y' + tau I is PSD by a Cholesky factorisation; otherwise false,
+  // leaving p.y alone.
   bool projectMultipliers(const Matrix& C, const Eigen::VectorXd& b, double primal_objective,
                           double tau, const SdpSettings& settings) {
-    if (!schur_factored) return false;
     RankOnePolish& p = polish;
     // With H = L L^T: K = L^-1 W^T, W H^-1 W^T = K^T K and H^-1 W^T x = L^-T (K x).
     p.scaled_Wt = p.W.transpose();
@@ -704,7 +703,6 @@ struct Iterates {
   RankOnePolish polish;
   Matrix polish_X;                // the polish's start: v from its leading eigenpair
   Eigen::VectorXd polish_y;       // and its multipliers
-  bool schur_factored = false;    // schur_factor holds the last Schur complement's factor
   bool polish_projected = false;  // the last polish took a point with projected multipliers
 
   int n_ = -1;
@@ -737,7 +735,6 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
   const int m = static_cast<int>(problem.A.size());
   w.resize(n, m);
   w.setConstraints(problem.A);
-  w.schur_factored = false;
   w.use_avx2 = settings.kernels == SdpKernels::kFastest && sdp_kernels::haveAvx2();
   const Matrix C = problem.C;
   const Eigen::VectorXd& b = problem.b;

@@ -269,8 +269,8 @@ TEST(Relaxation, RankOnePolishProjectsIndefiniteMultipliersOntoPsdOnes) {
   // At a rank-one point of the strengthened relaxation the multipliers are not unique, and
   // Newton's least-norm steps can end at a y with C - A^T y indefinite although the point is
   // optimal. Then the polish projects the interior-point iterate's y onto the point's
-  // multipliers: on these problems it does so 3 times at each tolerance (the same problems are
-  // left to more interior-point iterations without it), and every such solution is optimal,
+  // multipliers: on these problems it does so 10 times at each tolerance (without it those
+  // problems are left to more interior-point iterations), and every such solution is optimal,
   // checked independently: the reference objective, X of rank one, and C - A^T y PSD to tau by
   // an eigensolver.
   std::mt19937_64 rng(13);

@@ -68,8 +68,8 @@ struct SdpSettings {
   // multipliers of a rank-one point are not unique when the constraints are redundant there (as
   // in the strengthened relaxation), and Newton's least-norm steps can end at ones with C - A^T y
   // indefinite beside PSD ones: then the interior-point iterate's y is projected onto the
-  // multipliers of the polished point in the metric of the last Schur complement, and that point
-  // is taken when the projection passes the same tests.
+  // multipliers of the polished point in the metric of the iteration's Schur complement, and that
+  // point is taken when the projection passes the same tests.
   bool rank_one_polish = true;
   double polish_start = 0.3;
   int max_polish_steps = 7;
