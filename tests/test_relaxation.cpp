@@ -278,6 +278,7 @@ TEST(Relaxation, RankOnePolishProjectsIndefiniteMultipliersOntoPsdOnes) {
   reference_settings.rank_one_polish = false;
   SdpSolver reference_solver(reference_settings);
   std::vector<SdpProblem> problems;
+  problems.reserve(40);
   for (int i = 0; i < 40; ++i) {
     problems.push_back(randomRegistrationSdp(i, 0.01 * std::pow(10.0, i % 6), rng));
   }
