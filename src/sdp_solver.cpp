@@ -185,6 +185,12 @@ struct Iterates {
     }
   }
 
+  // Z = C - sum_k v_k A_k, the dual matrix of multipliers v.
+  void formDual(const Matrix& C, const Eigen::VectorXd& v, Matrix& Z) const {
+    applyAdjoint(v, Z);
+    Z = C - Z;
+  }
+
   // H_kl = trace(A_k X A_l S^-1) = <A_k, B_l> with B_l = X A_l S^-1. H is symmetric: only
   // k >= l is gathered.
   void formSchurComplement() {
@@ -486,8 +492,7 @@ struct Iterates {
     bool accepted = false;      // X, S and y hold a point that met the tolerances
     polish_projected = false;
     for (int step = 0;; ++step) {
-      applyAdjoint(p.y, p.Z);
-      p.Z = C - p.Z;
+      formDual(C, p.y, p.Z);
       p.Zv.noalias() = p.Z * p.v;
       p.W.setZero();
       for (int k = 0; k < m_; ++k) {
@@ -553,16 +558,14 @@ struct Iterates {
     p.residual.noalias() = p.scaled_Wt.transpose() * p.scaled_Wt;
     const int rank = factorPivoted(p.residual);
     if (rank == 0) return false;
-    applyAdjoint(y, p.residual);
-    p.residual = C - p.residual;
+    formDual(C, y, p.residual);
     p.work.noalias() = p.residual * p.v;
     solveOnPivots(rank, p.work);
     p.y_work.noalias() = p.scaled_Wt * p.work;
     schur_factor.transpose().triangularView<Eigen::Upper>().solveInPlace(p.y_work);
     p.y_work += y;
     if (relativeGap(primal_objective, b.dot(p.y_work)) > settings.gap_tolerance) return false;
-    applyAdjoint(p.y_work, p.residual);
-    p.residual = C - p.residual;
+    formDual(C, p.y_work, p.residual);
     p.residual.diagonal().array() += tau;
     llt_S.compute(p.residual);
     if (llt_S.info() != Eigen::Success) return false;
@@ -760,8 +763,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
   if (problem.start_X.rows() == n && problem.start_X.cols() == n && problem.start_y.size() == m &&
       problem.start_X.allFinite() && problem.start_y.allFinite() &&
       problem.start_X == problem.start_X.transpose()) {
-    w.applyAdjoint(problem.start_y, w.Rd);
-    w.T1 = C - w.Rd;
+    w.formDual(C, problem.start_y, w.T1);
     w.T2 = problem.start_X;
     w.llt_X.compute(w.T2);
     w.llt_S.compute(w.T1);
