@@ -36,6 +36,23 @@ Eigen::MatrixXd dualMatrix(const SdpProblem& problem, const Eigen::VectorXd& y) 
   return Z;
 }
 
+// The shift of a polished S = C - A^T y + tau I at `tolerance` (SdpSettings::rank_one_polish).
+double polishShift(const SdpProblem& problem, double tolerance) {
+  return tolerance * (1.0 + problem.C.norm()) / (2.0 * std::sqrt(10.0));
+}
+
+// A polished solution is a rank-one X with C - A^T y PSD to the shift, by an eigensolver
+// (independently of the Cholesky test the solver makes).
+void expectRankOneWithPsdDual(const SdpProblem& problem, const SdpSolution& solution,
+                              double tolerance, std::size_t i) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> X(solution.X);
+  EXPECT_LE(std::abs(X.eigenvalues()(8)), 1e-12 * X.eigenvalues()(9)) << "problem " << i;
+  const Eigen::MatrixXd Z = dualMatrix(problem, solution.y);
+  EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Z).eigenvalues()(0),
+            -polishShift(problem, tolerance))
+      << "problem " << i;
+}
+
 Eigen::VectorXd flatten(const Eigen::MatrixXd& A) {
   return Eigen::Map<const Eigen::VectorXd>(A.data(), A.size());
 }
@@ -246,14 +263,11 @@ TEST(Relaxation, RankOnePolishReachesTheInteriorPointOptima) {
       ++polished;
       if (solution.iterations <= 2) ++polished_by_the_second_iteration;
       EXPECT_GT(solution.polish_steps, 0);
-      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> X(solution.X);
-      EXPECT_LE(std::abs(X.eigenvalues()(8)), 1e-12 * X.eigenvalues()(9)) << "problem " << i;
-      const Eigen::MatrixXd Z = dualMatrix(problem, solution.y);
-      const double tau = tolerance * (1.0 + problem.C.norm()) / (2.0 * std::sqrt(10.0));
-      EXPECT_NEAR((solution.S - Z).norm(), tau * std::sqrt(10.0), 1e-12);
+      expectRankOneWithPsdDual(problem, solution, tolerance, static_cast<std::size_t>(i));
+      const double tau = polishShift(problem, tolerance);
+      EXPECT_NEAR((solution.S - dualMatrix(problem, solution.y)).norm(), tau * std::sqrt(10.0),
+                  1e-12);
       EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(solution.S).eigenvalues()(0), 0.0)
-          << "problem " << i;
-      EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Z).eigenvalues()(0), -tau)
           << "problem " << i;
     }
     EXPECT_GE(polished, tolerance < 1e-6 ? 36 : 30) << "tolerance " << tolerance;
@@ -296,12 +310,7 @@ TEST(Relaxation, RankOnePolishProjectsIndefiniteMultipliersOntoPsdOnes) {
                   (2.0 * tolerance + 1e-10) * (1.0 + std::abs(reference.primal_objective)))
           << "problem " << i;
       EXPECT_LE(solution.relative_gap, tolerance);
-      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> X(solution.X);
-      EXPECT_LE(std::abs(X.eigenvalues()(8)), 1e-12 * X.eigenvalues()(9)) << "problem " << i;
-      const double tau = tolerance * (1.0 + problems[i].C.norm()) / (2.0 * std::sqrt(10.0));
-      const Eigen::MatrixXd Z = dualMatrix(problems[i], solution.y);
-      EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Z).eigenvalues()(0), -tau)
-          << "problem " << i;
+      expectRankOneWithPsdDual(problems[i], solution, tolerance, i);
     }
     EXPECT_GE(projected, 2) << "tolerance " << tolerance;
   }
