@@ -461,7 +461,7 @@ struct Iterates {
   // It converges quadratically when v v^T is the solution and Z's other eigenvalues are
   // positive (strict complementarity), and keeps y near where it started. kPolished
   // when it reaches the tolerances with Z + tau I PSD, and then X, y and S hold its solution
-  // (from there it goes on while the merit exceeds polish_tolerance and still halves, and X, y
+  // (from there it goes on while the merit exceeds polish_tolerance and still falls, and X, y
   // and S hold the last point that passed). Otherwise X, y and S are untouched: kNotPositive when
   // it met the tolerances with Z + tau I not PSD, kStopped when it stopped short (a step gains less
   // than half of the merit, max_polish_steps, a factorisation fails). `steps` counts its Newton
@@ -528,7 +528,10 @@ struct Iterates {
       const double complementarity = p.Zv.norm() * p.v.norm() / (1.0 + norm_C);
       const double merit = std::max({primal_infeasibility, relative_gap, complementarity});
       if (accepted && merit <= settings.polish_tolerance) return PolishOutcome::kPolished;
-      if (!(merit <= 0.5 * previous_merit) || step >= settings.max_polish_steps) {
+      // Each step must halve the merit until the tolerances are met, and lower it from there on
+      // (going on to polish_tolerance, a step can gain little in Z v before the next converges).
+      const bool progress = accepted ? merit < previous_merit : merit <= 0.5 * previous_merit;
+      if (!progress || step >= settings.max_polish_steps) {
         if (accepted) return PolishOutcome::kPolished;
         return not_positive ? PolishOutcome::kNotPositive : PolishOutcome::kStopped;
       }
@@ -757,9 +760,14 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
   }
   eta /= sqrt_n;
   bool factors_current = false;  // llt_X and llt_S hold the factors of X and S
-  w.X = xi * Matrix::Identity(n, n);
-  w.S = eta * Matrix::Identity(n, n);
-  w.y.setZero();
+  auto ownStart = [&] {
+    w.X = xi * Matrix::Identity(n, n);
+    w.S = eta * Matrix::Identity(n, n);
+    w.y.setZero();
+    factors_current = false;
+  };
+  ownStart();
+  bool given_start = false;  // the iterates come from problem.start_X and start_y
   if (problem.start_X.rows() == n && problem.start_X.cols() == n && problem.start_y.size() == m &&
       problem.start_X.allFinite() && problem.start_y.allFinite() &&
       problem.start_X == problem.start_X.transpose()) {
@@ -772,6 +780,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
       w.S = w.T1;
       w.y = problem.start_y;
       factors_current = true;
+      given_start = true;
     }
   }
 
@@ -819,7 +828,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     return solution;
   };
 
-  for (int iteration = 0;; ++iteration) {
+  for (int iteration = 0;;) {  // counts the steps taken
     // Residuals and the stopping test.
     w.applyA(w.X, w.Av);
     w.rp = b - w.Av;
@@ -848,6 +857,20 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     }
     const double merit = std::max({relative_gap, primal_infeasibility, dual_infeasibility});
     keepBest(merit);
+    if (given_start && settings.start_stall_iterations > 0 &&
+        iterations_without_progress >= settings.start_stall_iterations) {
+      // The given start led nowhere (steps cut short at the boundary of the cone, poorly
+      // centred): from the solver's own, as if it had none; the iterations go on counting.
+      given_start = false;
+      solution.start_abandoned = true;
+      ownStart();
+      best_merit = std::numeric_limits<double>::infinity();
+      next_polish_merit = std::numeric_limits<double>::infinity();
+      iterations_without_progress = 0;
+      previous_alpha_p = 1.0;
+      previous_alpha_d = 1.0;
+      continue;
+    }
     if (iterations_without_progress >= settings.stall_iterations) {
       return finish(SdpStatus::kStalled, iteration, true);
     }
@@ -966,6 +989,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     w.X += alpha_p * w.dX;
     w.y += alpha_d * w.dy;
     w.S += alpha_d * w.dS;
+    ++iteration;
   }
 }
 

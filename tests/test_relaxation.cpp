@@ -230,6 +230,44 @@ TEST(Relaxation, SolverReachesTightTolerancesOnRegistrationSdps) {
   }
 }
 
+TEST(Relaxation, SolverAbandonsAStartThatMakesNoProgress) {
+  // The relaxation's start with its multipliers replaced by ones for S0 = Q + 0.001 I (||Q|| = 1,
+  // still positive definite) leaves some noisy SDPs without progress: the steps stay cut short at
+  // the boundary of the cone and the solver stalls (4 of these 60). Abandoning that start for its
+  // own, it reaches the optimum that it finds from its own start alone, and it abandons few
+  // starts that would not have stalled.
+  std::mt19937_64 rng(11);
+  const double sigmas[] = {10.0, 100.0, 1000.0};
+  constexpr double kTolerance = 1e-9;
+  SdpSettings keep_start{kTolerance, kTolerance};
+  keep_start.start_stall_iterations = 0;
+  SdpSolver keeping(keep_start);
+  SdpSolver solver(SdpSettings{kTolerance, kTolerance});
+  int stalled = 0;
+  int abandoned = 0;
+  for (int i = 0; i < 60; ++i) {
+    SdpProblem problem = randomRegistrationSdp(i, sigmas[i % 3], rng);
+    problem.start_y.setZero();
+    for (const Eigen::Index diagonal_column : {0, 3, 5}) problem.start_y(diagonal_column) = -1e-3;
+    problem.start_y(problem.start_y.size() - 1) = -4e-3;
+    const bool kept_optimal = keeping.solve(problem).status == SdpStatus::kOptimal;
+    stalled += kept_optimal ? 0 : 1;
+    const SdpSolution solution = solver.solve(problem);
+    ASSERT_EQ(solution.status, SdpStatus::kOptimal) << "problem " << i;
+    EXPECT_TRUE(kept_optimal || solution.start_abandoned) << "problem " << i;
+    abandoned += solution.start_abandoned ? 1 : 0;
+    problem.start_X.resize(0, 0);
+    problem.start_y.resize(0);
+    const SdpSolution own = solver.solve(problem);
+    EXPECT_FALSE(own.start_abandoned);
+    EXPECT_NEAR(solution.primal_objective, own.primal_objective,
+                4.0 * kTolerance * (1.0 + std::abs(own.primal_objective)))
+        << "problem " << i;
+  }
+  EXPECT_GE(stalled, 3);  // 4 of these 60
+  EXPECT_LE(abandoned, stalled + 2);
+}
+
 TEST(Relaxation, RankOnePolishReachesTheInteriorPointOptima) {
   // On tight registration SDPs the polish takes over within a few interior-point iterations: its
   // optimum is the one the interior-point method alone reaches at 1e-10, its X has rank one,

@@ -35,7 +35,8 @@ struct SdpProblem {
   /// Optional start (X, y), for example a strictly feasible point the problem's author knows.
   /// Used when its sizes match, X is symmetric and both X and C - sum_k y_k A_k are positive
   /// definite (the factorisation reads one triangle only, so symmetry is checked apart);
-  /// otherwise (or when empty) the solver starts from scaled identities.
+  /// otherwise (or when empty) the solver starts from scaled identities. A start that makes no
+  /// progress is abandoned for those (SdpSettings::start_stall_iterations).
   Eigen::MatrixXd start_X;
   Eigen::VectorXd start_y;
 };
@@ -54,7 +55,10 @@ struct SdpSettings {
   double equal_steps_gap = 1e-3;      // below this relative gap, primal and dual steps are equal
   double linear_centring_gap = 1e-3;  // below it, Mehrotra's sigma = mu_aff / mu, not its cube
   int stall_iterations = 8;           // iterations without a 10% gain before giving up
-  double infeasibility_ratio = 1e8;   // ray detection threshold for infeasibility
+  // From a given start (SdpProblem::start_X), after this many iterations without a 10% gain
+  // the solver starts again, once, from its own (0: never).
+  int start_stall_iterations = 3;
+  double infeasibility_ratio = 1e8;  // ray detection threshold for infeasibility
   SdpKernels kernels = SdpKernels::kFastest;
   // Rank-one polish: once the relative gap and infeasibilities are all within polish_start and
   // the predictor's full step X + dX_aff is about rank one, Newton's method from there (and
@@ -74,7 +78,7 @@ struct SdpSettings {
   double polish_start = 0.3;
   int max_polish_steps = 7;
   // Once the tolerances are met, the polish goes on while its merit exceeds polish_tolerance
-  // and each step still halves it (within max_polish_steps): C - A^T y then accurate to
+  // and each step still lowers it (within max_polish_steps): C - A^T y then accurate to
   // rounding rather than to the tolerances, as a certificate at a cost about zero needs. By
   // default it stops at the tolerances.
   double polish_tolerance = std::numeric_limits<double>::infinity();
@@ -105,6 +109,7 @@ struct SdpSolution {
   int polish_steps = 0;                // Newton steps of the rank-one polish, all attempts
   bool polished = false;               // the solution is the rank-one polish's
   bool multipliers_projected = false;  // the polish projected y (SdpSettings::rank_one_polish)
+  bool start_abandoned = false;  // the given start, for the solver's own (start_stall_iterations)
 };
 
 /// Primal-dual path-following interior-point method for small dense SDPs: HKM search direction,
