@@ -86,15 +86,22 @@ SdpProblem buildRelaxation(const Matrix10d& Q, RelaxationType type) {
   problem.b(m - 1) = 1.0;
   // Start (notes sec. 2 for its feasible half): S0 = Q + tau I > 0 (Q is PSD), from
   // multipliers -tau on the three diagonal column constraints (their sum is diag(I9, -3)) and
-  // -4 tau on the homogenisation; X0 halfway between the strictly feasible blkdiag(I9 / 3, 1),
-  // the mean of r~ r~^T over the rotations, and the centred S0^-1 / S0^-1(9,9) (X S0 = mu I),
-  // so X0(9,9) = 1 and X0 >= I / 6. The centred half shortens the path: on the benchmark's 32
-  // SDPs 0.4 / 0.7 / 0.7 iterations fewer to 1e-4 / 1e-6 / 1e-9 than the feasible point alone,
-  // 0.2 to 0.7 fewer on random problems from sigma 0.01 to 1000. Alone, the centred point leans
-  // toward the cheapest directions of Q and costs iterations on very noisy problems (with a
-  // smaller tau the solver even stalls there); the feasible half keeps X0 inside the cone.
-  const double tau = 0.1 * Q.norm() + 1e-300;
-  const Eigen::LLT<Matrix10d> shifted(Q + tau * Matrix10d::Identity());
+  // -4 tau on the homogenisation, tau = 0.03 ||Q||; X0 halfway between the strictly feasible
+  // blkdiag(I9 / 3, 1), the mean of r~ r~^T over the rotations, and the centred
+  // (Q + kappa I)^-1, kappa = 0.1 ||Q||, scaled to X0(9,9) = 1, so X0 >= I / 6. The centred
+  // half shortens the path: on the benchmark's 32 SDPs 0.4 / 0.7 / 0.7 iterations fewer to
+  // 1e-4 / 1e-6 / 1e-9 than the feasible point alone, 0.2 to 0.7 fewer on random problems from
+  // sigma 0.01 to 1000. Alone, the centred point leans toward the cheapest directions of Q and
+  // costs iterations on very noisy problems; the feasible half keeps X0 inside the cone. The
+  // dual's smaller shift starts it nearer the optimum (whose dual objective is at least 0):
+  // against tau = kappa, 0.16 / 0.19 / 0.16 iterations and 0.37 / 0.31 / 0.28 polish steps
+  // fewer on the benchmark's SDPs, 0.1 iterations fewer on random problems. It leaves about one
+  // random problem in 2000 (sigma 5 to 1000) without progress from this start, which the
+  // solver then abandons for its own (SdpSettings::start_stall_iterations); a smaller one, more.
+  const double norm_Q = Q.norm();
+  const double tau = 0.03 * norm_Q + 1e-300;
+  const double kappa = 0.1 * norm_Q + 1e-300;
+  const Eigen::LLT<Matrix10d> shifted(Q + kappa * Matrix10d::Identity());
   if (shifted.info() != Eigen::Success) return problem;  // Q not PSD: the solver's own start
   Matrix10d centred = shifted.solve(Matrix10d::Identity());
   centred /= centred(kHomogeneous, kHomogeneous);

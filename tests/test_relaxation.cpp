@@ -166,8 +166,9 @@ TEST(Relaxation, AverageRotationIsStrictlyFeasible) {
 }
 
 TEST(Relaxation, CarriesAStartHalfwayBetweenFeasibleAndCentred) {
-  // S0 = Q - sum_k y0_k A_k = Q + tau I and X0 = (S0^-1 / S0^-1(9,9) + blkdiag(I9 / 3, 1)) / 2,
-  // for both relaxations: symmetric, positive definite and homogenised.
+  // S0 = Q - sum_k y0_k A_k = Q + tau I, tau = 0.03 ||Q||, and
+  // X0 = (P^-1 / P^-1(9,9) + blkdiag(I9 / 3, 1)) / 2 with P = Q + 0.1 ||Q|| I, for both
+  // relaxations: symmetric, positive definite and homogenised.
   Eigen::Matrix<double, 10, 10> G = Eigen::Matrix<double, 10, 10>::Random();
   const Matrix10d Q = G * G.transpose();
   for (RelaxationType type : {RelaxationType::kStrengthened, RelaxationType::kOlsson}) {
@@ -176,10 +177,10 @@ TEST(Relaxation, CarriesAStartHalfwayBetweenFeasibleAndCentred) {
     ASSERT_EQ(problem.start_y.size(), problem.b.size());
     const Eigen::MatrixXd S = dualMatrix(problem, problem.start_y);
     const Eigen::MatrixXd shift = S - Q;
-    const double tau = shift(0, 0);
-    EXPECT_GT(tau, 0.0);
-    EXPECT_NEAR((shift - tau * Eigen::MatrixXd::Identity(10, 10)).norm(), 0.0, 1e-12 * tau);
-    const Eigen::MatrixXd inverse = S.inverse();
+    EXPECT_NEAR((shift - 0.03 * Q.norm() * Eigen::MatrixXd::Identity(10, 10)).norm(), 0.0,
+                1e-12 * Q.norm());
+    const Eigen::MatrixXd inverse =
+        (Q + 0.1 * Q.norm() * Eigen::MatrixXd::Identity(10, 10)).inverse();
     Eigen::MatrixXd feasible = Eigen::MatrixXd::Identity(10, 10) / 3.0;
     feasible(9, 9) = 1.0;
     const Eigen::MatrixXd expected = 0.5 * (inverse / inverse(9, 9) + feasible);
