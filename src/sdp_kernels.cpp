@@ -127,6 +127,40 @@ __attribute__((target("avx2,fma"))) bool choleskyAvx2(double* H, int m) {
   return true;
 }
 
+// Column j holds, below its diagonal, the Schur complement's column after j pivots; updating the
+// rows above the diagonal too (the strict upper triangle) keeps every update a full register.
+__attribute__((target("avx2,fma"))) bool cholesky10Avx2(double* A) {
+  double reciprocal[10];
+  for (int j = 0; j < 10; ++j) {
+    const double* column = A + 10 * j;
+    const double pivot = column[j];
+    if (!(pivot > 0.0)) return false;
+    reciprocal[j] = 1.0 / pivot;
+    const __m256d head = _mm256_loadu_pd(column);
+    const __m256d middle = _mm256_loadu_pd(column + 4);
+    const __m128d tail = _mm_loadu_pd(column + 8);
+    for (int c = j + 1; c < 10; ++c) {  // A(:, c) -= (A(c, j) / d_j) A(:, j)
+      double* target = A + 10 * c;
+      const double factor = -column[c] * reciprocal[j];
+      if (c < 4) {
+        _mm256_storeu_pd(target,
+                         _mm256_fmadd_pd(_mm256_set1_pd(factor), head, _mm256_loadu_pd(target)));
+      }
+      if (c < 8) {
+        _mm256_storeu_pd(target + 4, _mm256_fmadd_pd(_mm256_set1_pd(factor), middle,
+                                                     _mm256_loadu_pd(target + 4)));
+      }
+      _mm_storeu_pd(target + 8, _mm_fmadd_pd(_mm_set1_pd(factor), tail, _mm_loadu_pd(target + 8)));
+    }
+  }
+  for (int j = 0; j < 10; ++j) {  // L(j:, j) = A(j:, j) / sqrt(d_j), d_j = A(j, j)
+    double* column = A + 10 * j;
+    const double scale = std::sqrt(reciprocal[j]);
+    for (int i = j; i < 10; ++i) column[i] *= scale;
+  }
+  return true;
+}
+
 __attribute__((target("avx2,fma"))) void solveCholeskyAvx2(const double* L,
                                                            const double* L_transposed,
                                                            const double* reciprocal, double* x,

@@ -44,6 +44,13 @@ void sandwichAvx2(const Term* terms, int count, const double* X, const double* S
 // is not positive (or not a number): H is not numerically positive definite.
 bool choleskyAvx2(double* H, int m);
 
+// The Cholesky factor L of a column-major 10 x 10 matrix A, in place in its lower triangle (the
+// strict upper triangle is overwritten), by the recurrence of A = L D L^T: pivot j updates the
+// columns to its right with 1 / d_j, and the square roots scale L's columns afterwards, off that
+// chain of dependent operations (about twice as fast as Eigen's LLT at 10 x 10; the rounding
+// differs). False when a pivot is not positive (or not a number).
+bool cholesky10Avx2(double* A);
+
 // x = H^-1 x for H = L L^T, L column-major m x m (lower triangle), L_transposed = L^T
 // (upper triangle) and reciprocal = 1 / diag(L): two triangular solves, a column at a time.
 void solveCholeskyAvx2(const double* L, const double* L_transposed, const double* reciprocal,

@@ -76,8 +76,9 @@ struct Iterates {
     if (n == n_ && m == m_) return;
     n_ = n;
     m_ = m;
-    for (Matrix* M : {&X, &S, &S_inv, &U_X, &U_S, &Rd, &G, &K, &B, &dX, &dS, &dX_aff, &dS_aff, &T1,
-                      &T2, &reduced, &best_X, &best_S, &polish_X}) {
+    for (Matrix* M :
+         {&X,      &S,      &S_inv, &U_X, &U_S,     &Rd,     &G,      &K,        &B,   &dX, &dS,
+          &dX_aff, &dS_aff, &T1,    &T2,  &reduced, &best_X, &best_S, &polish_X, &L_X, &L_S}) {
       M->resize(n, n);
     }
     for (Eigen::VectorXd* v :
@@ -93,7 +94,8 @@ struct Iterates {
       householder.resize(static_cast<std::size_t>(n));
       work.resize(static_cast<std::size_t>(n));
     }
-    for (Matrix* M : {&polish.Z, &polish.residual, &polish.L, &polish.hessian, &polish.U}) {
+    for (Matrix* M :
+         {&polish.Z, &polish.residual, &polish.L, &polish.hessian, &polish.U, &polish.factor}) {
       M->resize(n, n);
     }
     for (Vector* v :
@@ -278,6 +280,18 @@ struct Iterates {
       x(i) *= reciprocal(i);
       x.head(i) -= schur_factor_transposed.col(i).head(i) * x(i);
     }
+  }
+
+  // The Cholesky factor of a positive definite A, in place in its lower triangle; false when A
+  // is not numerically positive definite. At 10 x 10 with AVX2 the kernel's, otherwise Eigen's.
+  bool factorCholesky(Matrix& A) const {
+#if CERTREG_HAVE_AVX2_KERNELS
+    if constexpr (N == 10) {
+      if (use_avx2) return sdp_kernels::cholesky10Avx2(A.data());
+    }
+#endif
+    const Eigen::LLT<Eigen::Ref<Matrix>> in_place(A);
+    return in_place.info() == Eigen::Success;
   }
 
   // S^-1 = U_S U_S^T.
@@ -510,8 +524,8 @@ struct Iterates {
           relative_gap <= settings.gap_tolerance) {
         p.residual = p.Z;
         p.residual.diagonal().array() += tau;
-        llt_S.compute(p.residual);
-        bool positive = llt_S.info() == Eigen::Success;
+        p.factor = p.residual;
+        bool positive = factorCholesky(p.factor);
         if (!positive && projectMultipliers(C, b, primal_objective, tau, settings)) {
           positive = true;
           polish_projected = true;
@@ -570,8 +584,8 @@ struct Iterates {
     if (relativeGap(primal_objective, b.dot(p.y_work)) > settings.gap_tolerance) return false;
     formDual(C, p.y_work, p.residual);
     p.residual.diagonal().array() += tau;
-    llt_S.compute(p.residual);
-    if (llt_S.info() != Eigen::Success) return false;
+    p.factor = p.residual;
+    if (!factorCholesky(p.factor)) return false;
     p.y = p.y_work;
     return true;
   }
@@ -698,7 +712,7 @@ struct Iterates {
   static constexpr double kRankOneTail = 0.3;     // trace - lambda_1 <= 0.3 lambda_1
   static constexpr double kRankThreshold = 1e-4;  // rank: diagonal above 1e-4 of its largest
   struct RankOnePolish {
-    Matrix Z, residual, L, hessian, U;
+    Matrix Z, residual, L, hessian, U, factor;
     Vector v, Zv, dv, trial, work, coefficients;
     Eigen::VectorXd y, F, y_work;
     Eigen::Matrix<double, N, Eigen::Dynamic> W;
@@ -731,7 +745,7 @@ struct Iterates {
   Vector column;  // L^-T
   Eigen::MatrixXd schur, schur_factor, unshifted_schur, schur_factor_transposed;
   Eigen::VectorXd schur_reciprocal_diagonal, correction;
-  Eigen::LLT<Matrix> llt_X, llt_S;
+  Matrix L_X, L_S;  // the Cholesky factors of X and S (lower triangles)
 };
 
 template <int N>
@@ -759,7 +773,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     eta = std::max(eta, 1.0 + norm_A);
   }
   eta /= sqrt_n;
-  bool factors_current = false;  // llt_X and llt_S hold the factors of X and S
+  bool factors_current = false;  // L_X and L_S hold the factors of X and S
   auto ownStart = [&] {
     w.X = xi * Matrix::Identity(n, n);
     w.S = eta * Matrix::Identity(n, n);
@@ -773,9 +787,9 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
       problem.start_X == problem.start_X.transpose()) {
     w.formDual(C, problem.start_y, w.T1);
     w.T2 = problem.start_X;
-    w.llt_X.compute(w.T2);
-    w.llt_S.compute(w.T1);
-    if (w.llt_X.info() == Eigen::Success && w.llt_S.info() == Eigen::Success) {
+    w.L_X = w.T2;
+    w.L_S = w.T1;
+    if (w.factorCholesky(w.L_X) && w.factorCholesky(w.L_S)) {
       w.X = w.T2;
       w.S = w.T1;
       w.y = problem.start_y;
@@ -879,15 +893,15 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     }
 
     if (!factors_current) {
-      w.llt_S.compute(w.S);
-      w.llt_X.compute(w.X);
-      if (w.llt_S.info() != Eigen::Success || w.llt_X.info() != Eigen::Success) {
+      w.L_S = w.S;
+      w.L_X = w.X;
+      if (!w.factorCholesky(w.L_S) || !w.factorCholesky(w.L_X)) {
         return finish(failure(), iteration, true);
       }
     }
     factors_current = false;
-    w.invertTransposedLower(w.llt_S.matrixL(), w.U_S);
-    w.invertTransposedLower(w.llt_X.matrixL(), w.U_X);
+    w.invertTransposedLower(w.L_S, w.U_S);
+    w.invertTransposedLower(w.L_X, w.U_X);
     w.formInverseOfS();
     w.formSchurComplement();
     // Near the optimum X approaches low rank and H loses definiteness to rounding: retry with

@@ -43,8 +43,8 @@ struct SdpProblem {
 
 /// The solver's arithmetic kernels. kFastest uses AVX2 and FMA where the CPU has them (chosen
 /// at run time) for the Schur complement's factorisation and solves at every size and, at
-/// 10 x 10, its products (about 13% faster on registration SDPs); that rounds differently from
-/// kPortable, the same baseline x86-64 code on every CPU.
+/// 10 x 10, its products and Cholesky factorisations (about 18% faster on registration SDPs);
+/// that rounds differently from kPortable, the same baseline x86-64 code on every CPU.
 enum class SdpKernels { kFastest, kPortable };
 
 struct SdpSettings {
