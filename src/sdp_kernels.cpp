@@ -122,7 +122,10 @@ __attribute__((target("avx2,fma"))) bool choleskyAvx2(double* H, int m) {
     const double pivot = std::sqrt(column[j]);
     column[j] = pivot;
     const double reciprocal = 1.0 / pivot;
-    for (i = j + 1; i < m; ++i) column[i] *= reciprocal;
+    for (i = j + 1; i < m; ++i) {
+      column[i] *= reciprocal;
+      H[static_cast<std::ptrdiff_t>(i) * m + j] = column[i];  // L^T(j, i), read by no later column
+    }
   }
   return true;
 }
@@ -161,17 +164,17 @@ __attribute__((target("avx2,fma"))) bool cholesky10Avx2(double* A) {
   return true;
 }
 
-__attribute__((target("avx2,fma"))) void solveCholeskyAvx2(const double* L,
-                                                           const double* L_transposed,
+__attribute__((target("avx2,fma"))) void solveCholeskyAvx2(const double* factors,
                                                            const double* reciprocal, double* x,
                                                            int m) {
-  for (int j = 0; j < m; ++j) {  // L z = x
+  for (int j = 0; j < m; ++j) {  // L z = x: L(j+1:m, j) below the diagonal
     x[j] *= reciprocal[j];
-    subtractScaled(L + static_cast<std::ptrdiff_t>(j) * m + j + 1, x[j], x + j + 1, m - j - 1);
+    subtractScaled(factors + static_cast<std::ptrdiff_t>(j) * m + j + 1, x[j], x + j + 1,
+                   m - j - 1);
   }
-  for (int i = m - 1; i >= 0; --i) {  // L^T x = z
+  for (int i = m - 1; i >= 0; --i) {  // L^T x = z: L^T(0:i, i) above it
     x[i] *= reciprocal[i];
-    subtractScaled(L_transposed + static_cast<std::ptrdiff_t>(i) * m, x[i], x, i);
+    subtractScaled(factors + static_cast<std::ptrdiff_t>(i) * m, x[i], x, i);
   }
 }
 

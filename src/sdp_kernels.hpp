@@ -39,9 +39,10 @@ void gramAvx2(const double* W, int m, double* G);
 // a S^-1(s, j) X(:, r).
 void sandwichAvx2(const Term* terms, int count, const double* X, const double* S_inv, double* B);
 
-// The Cholesky factor L of a column-major m x m matrix H, in place in its lower triangle (the
-// strict upper triangle is left as it is), column by column (left-looking). False when a pivot
-// is not positive (or not a number): H is not numerically positive definite.
+// The Cholesky factor L of a column-major m x m matrix H, in place in its lower triangle and, as
+// L^T, in its strict upper triangle (column i holds row i of L), column by column
+// (left-looking). False when a pivot is not positive (or not a number): H is not numerically
+// positive definite.
 bool choleskyAvx2(double* H, int m);
 
 // The Cholesky factor L of a column-major 10 x 10 matrix A, in place in its lower triangle (the
@@ -51,10 +52,10 @@ bool choleskyAvx2(double* H, int m);
 // differs). False when a pivot is not positive (or not a number).
 bool cholesky10Avx2(double* A);
 
-// x = H^-1 x for H = L L^T, L column-major m x m (lower triangle), L_transposed = L^T
-// (upper triangle) and reciprocal = 1 / diag(L): two triangular solves, a column at a time.
-void solveCholeskyAvx2(const double* L, const double* L_transposed, const double* reciprocal,
-                       double* x, int m);
+// x = H^-1 x for H = L L^T, given column-major m x m as choleskyAvx2 leaves it (L below the
+// diagonal and on it, L^T above) and reciprocal = 1 / diag(L): two triangular solves, a column
+// at a time.
+void solveCholeskyAvx2(const double* factors, const double* reciprocal, double* x, int m);
 #endif
 
 }  // namespace certreg::sdp_kernels

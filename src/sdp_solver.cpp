@@ -110,7 +110,6 @@ struct Iterates {
     schur.resize(m, m);
     schur_factor.resize(m, m);
     unshifted_schur.resize(m, m);
-    schur_factor_transposed.resize(m, m);
     schur_reciprocal_diagonal.resize(m);
   }
 
@@ -241,8 +240,9 @@ struct Iterates {
   }
 
   // The Cholesky factor L of the Schur complement H = L L^T, in the lower triangle of
-  // schur_factor, and what solveSchur needs besides: L^T (its columns are the rows of L) and the
-  // reciprocals of L's diagonal. False when H is not numerically positive definite.
+  // schur_factor, and what solveSchur needs besides: L^T in its strict upper triangle (column i
+  // holds row i of L) and the reciprocals of L's diagonal. False when H is not numerically
+  // positive definite.
   bool factorSchur() {
     schur_factor = schur;
     bool factored = false;
@@ -252,9 +252,11 @@ struct Iterates {
     if (!use_avx2) {
       const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> in_place(schur_factor);
       factored = in_place.info() == Eigen::Success;
+      for (int j = 0; factored && j < m_; ++j) {
+        for (int i = j + 1; i < m_; ++i) schur_factor(j, i) = schur_factor(i, j);
+      }
     }
     if (!factored) return false;
-    schur_factor_transposed = schur_factor.transpose();
     schur_reciprocal_diagonal = schur_factor.diagonal().cwiseInverse();
     return true;
   }
@@ -266,8 +268,8 @@ struct Iterates {
     x = v;
 #if CERTREG_HAVE_AVX2_KERNELS
     if (use_avx2) {
-      sdp_kernels::solveCholeskyAvx2(schur_factor.data(), schur_factor_transposed.data(),
-                                     schur_reciprocal_diagonal.data(), x.data(), m_);
+      sdp_kernels::solveCholeskyAvx2(schur_factor.data(), schur_reciprocal_diagonal.data(),
+                                     x.data(), m_);
       return;
     }
 #endif
@@ -278,7 +280,7 @@ struct Iterates {
     }
     for (int i = m_ - 1; i >= 0; --i) {  // L^T x = z
       x(i) *= reciprocal(i);
-      x.head(i) -= schur_factor_transposed.col(i).head(i) * x(i);
+      x.head(i) -= schur_factor.col(i).head(i) * x(i);
     }
   }
 
@@ -743,7 +745,7 @@ struct Iterates {
   LaneStorage<kSize> householder, work;
   std::array<Vector, 2> diagonals, off_diagonals;
   Vector column;  // L^-T
-  Eigen::MatrixXd schur, schur_factor, unshifted_schur, schur_factor_transposed;
+  Eigen::MatrixXd schur, schur_factor, unshifted_schur;
   Eigen::VectorXd schur_reciprocal_diagonal, correction;
   Matrix L_X, L_S;  // the Cholesky factors of X and S (lower triangles)
 };
