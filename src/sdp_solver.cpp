@@ -127,6 +127,21 @@ struct Iterates {
       }
     }
     term_offsets[A.size()] = static_cast<int>(next - terms.data());
+    // Every A_k's terms padded with zeros to the same even count, when that is small.
+    int most = 0;
+    for (std::size_t k = 0; k < A.size(); ++k) {
+      most = std::max(most, term_offsets[k + 1] - term_offsets[k]);
+    }
+    padded_count = most <= kMostPaddedTerms ? (most + 1) / 2 * 2 : 0;
+    padded_values.assign(A.size() * static_cast<std::size_t>(padded_count), 0.0);
+    padded_transposed.assign(padded_values.size(), 0);
+    for (std::size_t k = 0; k < A.size() && padded_count > 0; ++k) {
+      std::size_t slot = k * static_cast<std::size_t>(padded_count);
+      for (const FullEntry& e : full(static_cast<int>(k))) {
+        padded_values[slot] = e.value;
+        padded_transposed[slot++] = e.transposed;
+      }
+    }
   }
 
   // The nonzeros of A_k, both triangles.
@@ -197,12 +212,48 @@ struct Iterates {
   void formSchurComplement() {
     for (int l = 0; l < m_; ++l) {
       formSandwich(l);
-      for (int k = l; k < m_; ++k) {
-        double sum = 0.0;
-        for (const FullEntry& a : full(k)) sum += a.value * B.data()[a.transposed];
-        schur(k, l) = sum;
-        schur(l, k) = sum;
+      switch (padded_count) {
+        case 2:
+          gatherPadded<2>(l);
+          break;
+        case 4:
+          gatherPadded<4>(l);
+          break;
+        case 6:
+          gatherPadded<6>(l);
+          break;
+        case 8:
+          gatherPadded<8>(l);
+          break;
+        default:
+          for (int k = l; k < m_; ++k) {
+            double sum = 0.0;
+            for (const FullEntry& a : full(k)) sum += a.value * B.data()[a.transposed];
+            schur(k, l) = sum;
+            schur(l, k) = sum;
+          }
       }
+    }
+  }
+
+  // H(k, l) = <A_k, B> for k >= l over kCount padded terms each: a fixed count of products in
+  // two chains, no loop of its own per k (on the strengthened relaxation, 6 terms, the gather
+  // takes 0.6 us against 0.92 us per Schur complement term by term).
+  template <int kCount>
+  void gatherPadded(int l) {
+    const double* b = B.data();
+    for (int k = l; k < m_; ++k) {
+      const std::size_t first = static_cast<std::size_t>(k) * kCount;
+      const double* value = padded_values.data() + first;
+      const int* transposed = padded_transposed.data() + first;
+      double even = 0.0;
+      double odd = 0.0;
+      for (int q = 0; q < kCount; q += 2) {
+        even += value[q] * b[transposed[q]];
+        odd += value[q + 1] * b[transposed[q + 1]];
+      }
+      schur(k, l) = even + odd;
+      schur(l, k) = even + odd;
     }
   }
 
@@ -732,6 +783,12 @@ struct Iterates {
   bool use_avx2 = false;          // SdpKernels::kFastest on a CPU with AVX2 and FMA
   std::vector<FullEntry> terms;   // both triangles of every A_k, A_0's first
   std::vector<int> term_offsets;  // A_k's in terms[term_offsets[k], term_offsets[k + 1])
+  // The same terms, padded_count to each A_k (A_k's from k * padded_count), padded with zero
+  // values at offset 0; padded_count is 0 when some A_k has more than kMostPaddedTerms.
+  static constexpr int kMostPaddedTerms = 8;
+  int padded_count = 0;
+  std::vector<double> padded_values;
+  std::vector<int> padded_transposed;
   Matrix X, S, S_inv, U_X, U_S, Rd, G, K, B, dX, dS, dX_aff, dS_aff, T1, T2, reduced, best_X,
       best_S;
   Eigen::VectorXd y, dy, rp, base, A_S_inv, rhs, Av, refinement, best_y;
