@@ -40,6 +40,7 @@ add_library(certreg
   src/relaxation.cpp
   src/sdp_solver.cpp
   src/sdp_kernels.cpp
+  src/accumulation_kernels.cpp
   src/so3.cpp
   src/registration.cpp
   src/correspondence_file.cpp

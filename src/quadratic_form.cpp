@@ -7,6 +7,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "accumulation_kernels.hpp"
+
 namespace certreg {
 
 Vector10d homogeneousRotation(const Eigen::Matrix3d& R) {
@@ -110,13 +112,19 @@ class Columns {
   Eigen::Index stride_;
 };
 
+void checkPlaneCounts(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
+                      const Eigen::Ref<const Eigen::Matrix3Xd>& y,
+                      const Eigen::Ref<const Eigen::Matrix3Xd>& normals) {
+  if (y.cols() != x.cols() || normals.cols() != x.cols()) {
+    throw std::invalid_argument("addPointToPlanes: x, y and normals differ in count");
+  }
+}
+
+// The portable batch: addPointToPlane term by term, prefetching.
 template <typename WeightOf>
 void addPlanes(QuadraticFormAccumulator& accumulator, const Eigen::Ref<const Eigen::Matrix3Xd>& x,
                const Eigen::Ref<const Eigen::Matrix3Xd>& y,
                const Eigen::Ref<const Eigen::Matrix3Xd>& normals, WeightOf weight_of) {
-  if (y.cols() != x.cols() || normals.cols() != x.cols()) {
-    throw std::invalid_argument("addPointToPlanes: x, y and normals differ in count");
-  }
   const Columns xs(x), ys(y), ns(normals);
   const Eigen::Index count = x.cols();
   for (Eigen::Index i = 0; i < count; ++i) {
@@ -133,9 +141,36 @@ void addPlanes(QuadraticFormAccumulator& accumulator, const Eigen::Ref<const Eig
 
 }  // namespace
 
+bool QuadraticFormAccumulator::addPointToPlanesAvx2(
+    const Eigen::Ref<const Eigen::Matrix3Xd>& x, const Eigen::Ref<const Eigen::Matrix3Xd>& y,
+    const Eigen::Ref<const Eigen::Matrix3Xd>& normals, const double* weights) {
+#if CERTREG_HAVE_AVX2_KERNELS
+  if (!sdp_kernels::haveAvx2()) return false;
+  accumulation_kernels::PlaneSums sums;
+  accumulation_kernels::addPlanesAvx2({x.data(), x.outerStride()}, {y.data(), y.outerStride()},
+                                      {normals.data(), normals.outerStride()}, weights, x.cols(),
+                                      source_centre_.data(), target_centre_.data(), sums);
+  rank_one_moments_ += Eigen::Map<const Eigen::Matrix<double, 10, 6>>(sums.moments);
+  offsets_ += Eigen::Map<const Eigen::Matrix<double, 4, 3>>(sums.offsets);
+  offset_square_ += sums.offset_square;
+  for (Eigen::Index i = 0; i < x.cols(); ++i) {
+    effective_count_ += (weights == nullptr || weights[i] > 0.0) ? 1 : 0;
+  }
+  return true;
+#else
+  static_cast<void>(x);
+  static_cast<void>(y);
+  static_cast<void>(normals);
+  static_cast<void>(weights);
+  return false;
+#endif
+}
+
 void QuadraticFormAccumulator::addPointToPlanes(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
                                                 const Eigen::Ref<const Eigen::Matrix3Xd>& y,
                                                 const Eigen::Ref<const Eigen::Matrix3Xd>& normals) {
+  checkPlaneCounts(x, y, normals);
+  if (addPointToPlanesAvx2(x, y, normals, nullptr)) return;
   addPlanes(*this, x, y, normals, [](Eigen::Index) { return 1.0; });
 }
 
@@ -143,9 +178,11 @@ void QuadraticFormAccumulator::addPointToPlanes(const Eigen::Ref<const Eigen::Ma
                                                 const Eigen::Ref<const Eigen::Matrix3Xd>& y,
                                                 const Eigen::Ref<const Eigen::Matrix3Xd>& normals,
                                                 const Eigen::Ref<const Eigen::VectorXd>& weights) {
+  checkPlaneCounts(x, y, normals);
   if (weights.size() != x.cols()) {
     throw std::invalid_argument("addPointToPlanes: weights and points differ in count");
   }
+  if (addPointToPlanesAvx2(x, y, normals, weights.data())) return;
   addPlanes(*this, x, y, normals, [&weights](Eigen::Index i) { return weights(i); });
 }
 

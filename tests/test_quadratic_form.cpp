@@ -82,18 +82,32 @@ TEST(QuadraticForm, BatchOfPlanesEqualsTheTermByTermSums) {
     single.addPointToPlane(x.col(i), y.col(i), normals.col(i));
     weighted_single.addPointToPlane(x.col(i), y.col(i), normals.col(i), weights(i));
   }
-  // The same operations in the same order: equal, not merely close.
-  EXPECT_EQ(batch.form().M, single.form().M);
+  // The same sums to rounding (the AVX2 kernel sums in registers, in another order; the
+  // portable batch is the term-by-term loop), entry by entry.
+  auto expectSameSums = [](const QuadraticForm& a, const QuadraticForm& b) {
+    for (Eigen::Index j = 0; j < 13; ++j) {
+      for (Eigen::Index i = 0; i < 13; ++i) {
+        EXPECT_NEAR(a.M(i, j), b.M(i, j), 1e-13 * b.M.cwiseAbs().maxCoeff()) << i << ", " << j;
+      }
+    }
+  };
+  expectSameSums(batch.form(), single.form());
   EXPECT_EQ(batch.form().effective_count, count);
-  EXPECT_EQ(weighted_batch.form().M, weighted_single.form().M);
+  expectSameSums(weighted_batch.form(), weighted_single.form());
   EXPECT_EQ(weighted_batch.form().effective_count, weighted_single.form().effective_count);
   EXPECT_LT(weighted_batch.form().effective_count, count);
-  // Columns of a larger array (an outer stride other than 3) give the same sums.
+  // Columns of a larger array (an outer stride other than 3) give the batch's sums exactly, and
+  // the last column is read without its neighbour past the end (a batch of one).
   Eigen::MatrixXd wide = Eigen::MatrixXd::Zero(5, count);
   wide.topRows<3>() = x;
   QuadraticFormAccumulator strided(source_centre, target_centre);
   strided.addPointToPlanes(wide.topRows<3>(), y, normals);
-  EXPECT_EQ(strided.form().M, single.form().M);
+  EXPECT_EQ(strided.form().M, batch.form().M);
+  QuadraticFormAccumulator one(source_centre, target_centre);
+  QuadraticFormAccumulator one_single(source_centre, target_centre);
+  one.addPointToPlanes(x.rightCols<1>(), y.rightCols<1>(), normals.rightCols<1>());
+  one_single.addPointToPlane(x.col(count - 1), y.col(count - 1), normals.col(count - 1));
+  expectSameSums(one.form(), one_single.form());
 }
 
 TEST(QuadraticForm, BatchOfPlanesRejectsMismatchedSizes) {

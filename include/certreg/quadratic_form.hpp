@@ -47,8 +47,9 @@ class QuadraticFormAccumulator {
   void addPointToPlane(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
                        const Eigen::Vector3d& normal, double weight = 1.0);
   /// addPointToPlane for every column of x, y and normals (3 x count each), with weight 1 or
-  /// the entries of `weights`: the same sums, term by term, faster on batches too large for the
-  /// cache (the columns ahead are prefetched). Throws std::invalid_argument on mismatched sizes.
+  /// the entries of `weights`: the same sums to rounding, faster (with AVX2 and FMA, where the
+  /// CPU has them, summed in registers over the whole batch; the columns ahead are prefetched).
+  /// Throws std::invalid_argument on mismatched sizes.
   void addPointToPlanes(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
                         const Eigen::Ref<const Eigen::Matrix3Xd>& y,
                         const Eigen::Ref<const Eigen::Matrix3Xd>& normals);
@@ -67,6 +68,12 @@ class QuadraticFormAccumulator {
   /// A term w c c^T with centred x and y.
   void addRankOne(const Eigen::Vector3d& x, const Eigen::Vector3d& y, const Eigen::Vector3d& c,
                   double weight);
+  /// addPointToPlanes by the AVX2 kernel, weights null for weight 1; false (nothing added) when
+  /// the CPU lacks AVX2 or FMA.
+  bool addPointToPlanesAvx2(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
+                            const Eigen::Ref<const Eigen::Matrix3Xd>& y,
+                            const Eigen::Ref<const Eigen::Matrix3Xd>& normals,
+                            const double* weights);
 
   Eigen::Vector3d source_centre_;
   Eigen::Vector3d target_centre_;

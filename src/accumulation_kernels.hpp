@@ -1,0 +1,37 @@
+#pragma once
+
+// The quadratic form's sums over point-to-plane terms in AVX2 and FMA, for the CPUs that have
+// them (sdp_kernels::haveAvx2), chosen at run time like the SDP solver's kernels and on raw
+// arrays for the same reason (the library is compiled for baseline x86-64).
+
+#include <cstddef>
+
+#include "sdp_kernels.hpp"
+
+namespace certreg::accumulation_kernels {
+
+// Sums laid out as QuadraticFormAccumulator's members (column-major): the 10 x 6 sum of
+// w p(x) q(c)^T, p(x) the upper triangle of x~ x~^T (x~ = [x; 1]) and q(c) that of c c^T, in
+// their order there; the 4 x 3 sum of w (c.y) x~ c^T; the sum of w (c.y)^2.
+struct PlaneSums {
+  double moments[60] = {};
+  double offsets[12] = {};
+  double offset_square = 0.0;
+};
+
+// One 3 x count array of doubles: column i at data + stride i.
+struct Columns3 {
+  const double* data;
+  std::ptrdiff_t stride;
+};
+
+#if CERTREG_HAVE_AVX2_KERNELS
+// Adds to `sums` the terms of columns 0 to count - 1: x - source_centre, y - target_centre and
+// c the normal, with weight weights[i] (1 when weights is null). The columns ahead are
+// prefetched.
+void addPlanesAvx2(Columns3 x, Columns3 y, Columns3 normals, const double* weights,
+                   std::ptrdiff_t count, const double* source_centre, const double* target_centre,
+                   PlaneSums& sums);
+#endif
+
+}  // namespace certreg::accumulation_kernels
