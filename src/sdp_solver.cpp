@@ -237,8 +237,9 @@ struct Iterates {
   }
 
   // H(k, l) = <A_k, B> for k >= l over kCount padded terms each: a fixed count of products in
-  // two chains, no loop of its own per k (on the strengthened relaxation, 6 terms, the gather
-  // takes 0.6 us against 0.92 us per Schur complement term by term).
+  // two chains, unrolled, with no bounds of its own to load per k (on the strengthened
+  // relaxation, 6 terms, the gather takes 0.6 us against 0.92 us per Schur complement term by
+  // term).
   template <int kCount>
   void gatherPadded(int l) {
     const double* b = B.data();

@@ -48,7 +48,8 @@ class QuadraticFormAccumulator {
                        const Eigen::Vector3d& normal, double weight = 1.0);
   /// addPointToPlane for every column of x, y and normals (3 x count each), with weight 1 or
   /// the entries of `weights`: the same sums to rounding, faster (with AVX2 and FMA, where the
-  /// CPU has them, summed in registers over the whole batch; the columns ahead are prefetched).
+  /// CPU has them, summed in registers a block of columns at a time; the columns ahead are
+  /// prefetched).
   /// Throws std::invalid_argument on mismatched sizes.
   void addPointToPlanes(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
                         const Eigen::Ref<const Eigen::Matrix3Xd>& y,
