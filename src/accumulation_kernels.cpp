@@ -14,12 +14,16 @@ namespace {
 
 constexpr std::ptrdiff_t kBlock = 256;  // columns a block: 18 KB, within L1
 
-// The centred x~ = (x - source_centre, 1) of column i (lane 3 of the masked load is 0, and
-// 0 - (-1) = 1), for source = (source_centre, -1).
+// Column i in lanes 0 to 2 and 0 in lane 3, read without the memory past it.
+__attribute__((target("avx2,fma"))) inline __m256d loadColumn(Columns3 columns, std::ptrdiff_t i) {
+  return _mm256_maskload_pd(columns.address(i), _mm256_setr_epi64x(-1, -1, -1, 0));
+}
+
+// The centred x~ = (x - source_centre, 1) of column i, for source = (source_centre, -1) (lane
+// 3: 0 - (-1) = 1).
 __attribute__((target("avx2,fma"))) inline __m256d homogeneous(Columns3 x, std::ptrdiff_t i,
                                                                __m256d source) {
-  return _mm256_sub_pd(_mm256_maskload_pd(x.data + i * x.stride, _mm256_setr_epi64x(-1, -1, -1, 0)),
-                       source);
+  return _mm256_sub_pd(loadColumn(x, i), source);
 }
 
 // The ten products p(x) of w x~ x~^T in three registers (lanes 10 and 11 unused):
@@ -48,7 +52,7 @@ __attribute__((target("avx2,fma"))) inline void addMomentsBlock(Columns3 x, Colu
   __m256d m10 = moments[1][0], m11 = moments[1][1], m12 = moments[1][2];
   __m256d m20 = moments[2][0], m21 = moments[2][1], m22 = moments[2][2];
   for (std::ptrdiff_t i = begin; i < end; ++i) {
-    const double* c = normals.data + i * normals.stride;
+    const double* c = normals.address(i);
     const Products p = products(homogeneous(x, i, source), weights == nullptr ? 1.0 : weights[i]);
     __m256d q0, q1, q2;
     if constexpr (kFirst == 0) {
@@ -113,18 +117,15 @@ __attribute__((target("avx2,fma"))) void addPlanesAvx2(Columns3 x, Columns3 y, C
     addMomentsBlock<3>(x, normals, weights, begin, end, source, last_moments);
     for (std::ptrdiff_t i = begin; i < end; ++i) {
       if (i + kBlock < count) {  // the next block's columns, one block ahead
-        _mm_prefetch(reinterpret_cast<const char*>(x.data + (i + kBlock) * x.stride), _MM_HINT_T0);
-        _mm_prefetch(reinterpret_cast<const char*>(y.data + (i + kBlock) * y.stride), _MM_HINT_T0);
-        _mm_prefetch(reinterpret_cast<const char*>(normals.data + (i + kBlock) * normals.stride),
-                     _MM_HINT_T0);
+        _mm_prefetch(reinterpret_cast<const char*>(x.address(i + kBlock)), _MM_HINT_T0);
+        _mm_prefetch(reinterpret_cast<const char*>(y.address(i + kBlock)), _MM_HINT_T0);
+        _mm_prefetch(reinterpret_cast<const char*>(normals.address(i + kBlock)), _MM_HINT_T0);
       }
       // distance = c.y, offsets += distance (w x~) c^T, offset_square += w distance^2.
-      const double* c = normals.data + i * normals.stride;
+      const double* c = normals.address(i);
       const double weight = weights == nullptr ? 1.0 : weights[i];
-      const __m256d yc = _mm256_sub_pd(
-          _mm256_maskload_pd(y.data + i * y.stride, _mm256_setr_epi64x(-1, -1, -1, 0)), target);
-      const __m256d products_c_y =
-          _mm256_mul_pd(_mm256_maskload_pd(c, _mm256_setr_epi64x(-1, -1, -1, 0)), yc);
+      const __m256d yc = _mm256_sub_pd(loadColumn(y, i), target);
+      const __m256d products_c_y = _mm256_mul_pd(loadColumn(normals, i), yc);
       __m128d distance =
           _mm_add_pd(_mm256_castpd256_pd128(products_c_y), _mm256_extractf128_pd(products_c_y, 1));
       distance = _mm_add_sd(distance, _mm_unpackhi_pd(distance, distance));

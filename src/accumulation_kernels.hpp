@@ -23,6 +23,7 @@ struct PlaneSums {
 struct Columns3 {
   const double* data;
   std::ptrdiff_t stride;
+  const double* address(std::ptrdiff_t i) const { return data + i * stride; }
 };
 
 #if CERTREG_HAVE_AVX2_KERNELS

@@ -96,21 +96,15 @@ namespace {
 // Columns ahead to prefetch in batches: enough to hide the memory latency of three streams.
 constexpr Eigen::Index kPrefetchDistance = 64;
 
-// Column i of a 3 x count array, through its data pointer and outer stride (reading columns
+// A 3 x count array by its data pointer and outer stride, for both batches (reading columns
 // through the Ref measured about 20% slower in cache).
-class Columns {
- public:
-  explicit Columns(const Eigen::Ref<const Eigen::Matrix3Xd>& points)
-      : data_(points.data()), stride_(points.outerStride()) {}
-  Eigen::Map<const Eigen::Vector3d> operator[](Eigen::Index i) const {
-    return Eigen::Map<const Eigen::Vector3d>(address(i));
-  }
-  const double* address(Eigen::Index i) const { return data_ + i * stride_; }
+accumulation_kernels::Columns3 columnsOf(const Eigen::Ref<const Eigen::Matrix3Xd>& points) {
+  return {points.data(), points.outerStride()};
+}
 
- private:
-  const double* data_;
-  Eigen::Index stride_;
-};
+Eigen::Map<const Eigen::Vector3d> column(accumulation_kernels::Columns3 columns, Eigen::Index i) {
+  return Eigen::Map<const Eigen::Vector3d>(columns.address(i));
+}
 
 void checkPlaneCounts(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
                       const Eigen::Ref<const Eigen::Matrix3Xd>& y,
@@ -125,7 +119,8 @@ template <typename WeightOf>
 void addPlanes(QuadraticFormAccumulator& accumulator, const Eigen::Ref<const Eigen::Matrix3Xd>& x,
                const Eigen::Ref<const Eigen::Matrix3Xd>& y,
                const Eigen::Ref<const Eigen::Matrix3Xd>& normals, WeightOf weight_of) {
-  const Columns xs(x), ys(y), ns(normals);
+  const accumulation_kernels::Columns3 xs = columnsOf(x), ys = columnsOf(y),
+                                       ns = columnsOf(normals);
   const Eigen::Index count = x.cols();
   for (Eigen::Index i = 0; i < count; ++i) {
 #if defined(__GNUC__)
@@ -135,7 +130,7 @@ void addPlanes(QuadraticFormAccumulator& accumulator, const Eigen::Ref<const Eig
       __builtin_prefetch(ns.address(i + kPrefetchDistance));
     }
 #endif
-    accumulator.addPointToPlane(xs[i], ys[i], ns[i], weight_of(i));
+    accumulator.addPointToPlane(column(xs, i), column(ys, i), column(ns, i), weight_of(i));
   }
 }
 
@@ -147,9 +142,8 @@ bool QuadraticFormAccumulator::addPointToPlanesAvx2(
 #if CERTREG_HAVE_AVX2_KERNELS
   if (!sdp_kernels::haveAvx2()) return false;
   accumulation_kernels::PlaneSums sums;
-  accumulation_kernels::addPlanesAvx2({x.data(), x.outerStride()}, {y.data(), y.outerStride()},
-                                      {normals.data(), normals.outerStride()}, weights, x.cols(),
-                                      source_centre_.data(), target_centre_.data(), sums);
+  accumulation_kernels::addPlanesAvx2(columnsOf(x), columnsOf(y), columnsOf(normals), weights,
+                                      x.cols(), source_centre_.data(), target_centre_.data(), sums);
   rank_one_moments_ += Eigen::Map<const Eigen::Matrix<double, 10, 6>>(sums.moments);
   offsets_ += Eigen::Map<const Eigen::Matrix<double, 4, 3>>(sums.offsets);
   offset_square_ += sums.offset_square;
