@@ -336,15 +336,17 @@ struct Iterates {
     }
   }
 
-  // The Cholesky factor of a positive definite A, in place in its lower triangle; false when A
-  // is not numerically positive definite. At 10 x 10 with AVX2 the kernel's, otherwise Eigen's.
-  bool factorCholesky(Matrix& A) const {
+  // The Cholesky factor of a positive definite A in the lower triangle of L (its upper triangle
+  // is left undefined); false when A is not numerically positive definite. At 10 x 10 with AVX2
+  // the kernel's, otherwise Eigen's.
+  bool factorCholesky(const Matrix& A, Matrix& L) const {
+    L = A;
 #if CERTREG_HAVE_AVX2_KERNELS
     if constexpr (N == 10) {
-      if (use_avx2) return sdp_kernels::cholesky10Avx2(A.data());
+      if (use_avx2) return sdp_kernels::cholesky10Avx2(L.data());
     }
 #endif
-    const Eigen::LLT<Eigen::Ref<Matrix>> in_place(A);
+    const Eigen::LLT<Eigen::Ref<Matrix>> in_place(L);
     return in_place.info() == Eigen::Success;
   }
 
@@ -578,8 +580,7 @@ struct Iterates {
           relative_gap <= settings.gap_tolerance) {
         p.residual = p.Z;
         p.residual.diagonal().array() += tau;
-        p.factor = p.residual;
-        bool positive = factorCholesky(p.factor);
+        bool positive = factorCholesky(p.residual, p.factor);
         if (!positive && projectMultipliers(C, b, primal_objective, tau, settings)) {
           positive = true;
           polish_projected = true;
@@ -638,8 +639,7 @@ struct Iterates {
     if (relativeGap(primal_objective, b.dot(p.y_work)) > settings.gap_tolerance) return false;
     formDual(C, p.y_work, p.residual);
     p.residual.diagonal().array() += tau;
-    p.factor = p.residual;
-    if (!factorCholesky(p.factor)) return false;
+    if (!factorCholesky(p.residual, p.factor)) return false;
     p.y = p.y_work;
     return true;
   }
@@ -847,9 +847,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
       problem.start_X == problem.start_X.transpose()) {
     w.formDual(C, problem.start_y, w.T1);
     w.T2 = problem.start_X;
-    w.L_X = w.T2;
-    w.L_S = w.T1;
-    if (w.factorCholesky(w.L_X) && w.factorCholesky(w.L_S)) {
+    if (w.factorCholesky(w.T2, w.L_X) && w.factorCholesky(w.T1, w.L_S)) {
       w.X = w.T2;
       w.S = w.T1;
       w.y = problem.start_y;
@@ -953,9 +951,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     }
 
     if (!factors_current) {
-      w.L_S = w.S;
-      w.L_X = w.X;
-      if (!w.factorCholesky(w.L_S) || !w.factorCholesky(w.L_X)) {
+      if (!w.factorCholesky(w.S, w.L_S) || !w.factorCholesky(w.X, w.L_X)) {
         return finish(failure(), iteration, true);
       }
     }
