@@ -154,6 +154,129 @@ __attribute__((target("avx2,fma"))) void addPlanesAvx2(Columns3 x, Columns3 y, C
   sums.offset_square += _mm_cvtsd_f64(offset_square);
 }
 
+bool haveAvx512() {
+  static const bool available = sdp_kernels::haveAvx2() && __builtin_cpu_supports("avx512f") &&
+                                __builtin_cpu_supports("avx512vl");
+  return available;
+}
+
+namespace {
+
+#define CERTREG_AVX512 __attribute__((target("avx512f,avx512vl,avx2,fma")))
+
+// GCC 12's unmasked forms of these intrinsics read an undefined register (and warn); the masked
+// forms with every lane set are the same instructions.
+template <int kLanes>
+CERTREG_AVX512 inline __m512d permuteInHalves(__m512d v) {
+  return _mm512_maskz_permutex_pd(0xFF, v, kLanes);
+}
+CERTREG_AVX512 inline __m512d halves(__m256d first, __m256d next) {
+  return _mm512_maskz_insertf64x4(0xFF, _mm512_castpd256_pd512(first), next, 1);
+}
+
+// Columns i and i + 1 in the two halves, each as loadColumn reads it; the upper half 0 when
+// there is no column i + 1.
+CERTREG_AVX512 inline __m512d loadPair(Columns3 columns, std::ptrdiff_t i, bool second) {
+  const __m256d first = _mm256_maskz_loadu_pd(0x7, columns.address(i));
+  const __m256d next =
+      second ? _mm256_maskz_loadu_pd(0x7, columns.address(i + 1)) : _mm256_setzero_pd();
+  return halves(first, next);
+}
+
+// The sum of a register's two halves.
+CERTREG_AVX512 inline __m256d foldHalves(__m512d v) {
+  return _mm256_add_pd(_mm512_maskz_extractf64x4_pd(0xF, v, 0),
+                       _mm512_maskz_extractf64x4_pd(0xF, v, 1));
+}
+
+}  // namespace
+
+// addPlanesAvx2's arithmetic on two columns at once, one in each half of a 512-bit register
+// (the permutes within each half act as addPlanesAvx2's _mm256_permute4x64_pd).
+// Its 22 sums and their operands fit in 32 registers, so one pass suffices.
+CERTREG_AVX512 void addPlanesAvx512(Columns3 x, Columns3 y, Columns3 normals, const double* weights,
+                                    std::ptrdiff_t count, const double* source_centre,
+                                    const double* target_centre, PlaneSums& sums) {
+  // Named locals: GCC keeps an array of accumulators in memory, storing it at every term.
+  // m<k><part>: product q_k(c) (c0 c0, c0 c1, c0 c2, c1 c1, c1 c2, c2 c2) times p(x) part.
+  __m512d m00 = _mm512_setzero_pd(), m01 = m00, m02 = m00, m10 = m00, m11 = m00, m12 = m00;
+  __m512d m20 = m00, m21 = m00, m22 = m00, m30 = m00, m31 = m00, m32 = m00;
+  __m512d m40 = m00, m41 = m00, m42 = m00, m50 = m00, m51 = m00, m52 = m00;
+  __m512d offset0 = m00, offset1 = m00, offset2 = m00, offset_square = m00;
+  const __m256d source_half =
+      _mm256_setr_pd(source_centre[0], source_centre[1], source_centre[2], -1.0);
+  const __m256d target_half =
+      _mm256_setr_pd(target_centre[0], target_centre[1], target_centre[2], 0.0);
+  const __m512d source = halves(source_half, source_half);
+  const __m512d target = halves(target_half, target_half);
+  for (std::ptrdiff_t i = 0; i < count; i += 2) {
+    const bool second = i + 1 < count;  // else the upper half has weight 0 and adds nothing
+    const double first_weight = weights == nullptr ? 1.0 : weights[i];
+    const double next_weight = !second ? 0.0 : weights == nullptr ? 1.0 : weights[i + 1];
+    const __m512d weight = halves(_mm256_set1_pd(first_weight), _mm256_set1_pd(next_weight));
+    const __m512d xt = _mm512_sub_pd(loadPair(x, i, second), source);
+    const __m512d c = loadPair(normals, i, second);
+    const __m512d wxt = _mm512_mul_pd(weight, xt);
+    const __m512d p0 = _mm512_mul_pd(permuteInHalves<0x00>(wxt), xt);
+    const __m512d p1 = _mm512_mul_pd(permuteInHalves<0x95>(wxt), permuteInHalves<0xB9>(xt));
+    const __m512d p2 = permuteInHalves<0xFE>(wxt);
+    const __m512d c0 = permuteInHalves<0x00>(c);
+    const __m512d c1 = permuteInHalves<0x55>(c);
+    const __m512d c2 = permuteInHalves<0xAA>(c);
+    __m512d q = _mm512_mul_pd(c0, c0);
+    m00 = _mm512_fmadd_pd(p0, q, m00);
+    m01 = _mm512_fmadd_pd(p1, q, m01);
+    m02 = _mm512_fmadd_pd(p2, q, m02);
+    q = _mm512_mul_pd(c0, c1);
+    m10 = _mm512_fmadd_pd(p0, q, m10);
+    m11 = _mm512_fmadd_pd(p1, q, m11);
+    m12 = _mm512_fmadd_pd(p2, q, m12);
+    q = _mm512_mul_pd(c0, c2);
+    m20 = _mm512_fmadd_pd(p0, q, m20);
+    m21 = _mm512_fmadd_pd(p1, q, m21);
+    m22 = _mm512_fmadd_pd(p2, q, m22);
+    q = _mm512_mul_pd(c1, c1);
+    m30 = _mm512_fmadd_pd(p0, q, m30);
+    m31 = _mm512_fmadd_pd(p1, q, m31);
+    m32 = _mm512_fmadd_pd(p2, q, m32);
+    q = _mm512_mul_pd(c1, c2);
+    m40 = _mm512_fmadd_pd(p0, q, m40);
+    m41 = _mm512_fmadd_pd(p1, q, m41);
+    m42 = _mm512_fmadd_pd(p2, q, m42);
+    q = _mm512_mul_pd(c2, c2);
+    m50 = _mm512_fmadd_pd(p0, q, m50);
+    m51 = _mm512_fmadd_pd(p1, q, m51);
+    m52 = _mm512_fmadd_pd(p2, q, m52);
+    // distance = c.y (c's lane 3 is 0), summed across each half and broadcast within it.
+    __m512d products_c_y = _mm512_mul_pd(c, _mm512_sub_pd(loadPair(y, i, second), target));
+    products_c_y = _mm512_add_pd(products_c_y, permuteInHalves<0xB1>(products_c_y));
+    const __m512d distance = _mm512_add_pd(products_c_y, permuteInHalves<0x4E>(products_c_y));
+    const __m512d offset = _mm512_mul_pd(distance, wxt);
+    offset0 = _mm512_fmadd_pd(offset, c0, offset0);
+    offset1 = _mm512_fmadd_pd(offset, c1, offset1);
+    offset2 = _mm512_fmadd_pd(offset, c2, offset2);
+    offset_square = _mm512_fmadd_pd(_mm512_mul_pd(weight, distance), distance, offset_square);
+  }
+  const __m512d moments[6][3] = {{m00, m01, m02}, {m10, m11, m12}, {m20, m21, m22},
+                                 {m30, m31, m32}, {m40, m41, m42}, {m50, m51, m52}};
+  alignas(32) double column[12];
+  for (int k = 0; k < 6; ++k) {
+    for (int part = 0; part < 3; ++part) {
+      _mm256_store_pd(column + 4 * part, foldHalves(moments[k][part]));
+    }
+    for (int i = 0; i < 10; ++i) sums.moments[10 * k + i] += column[i];
+  }
+  const __m512d offsets[3] = {offset0, offset1, offset2};
+  for (int a = 0; a < 3; ++a) {
+    _mm256_store_pd(column, foldHalves(offsets[a]));
+    for (int i = 0; i < 4; ++i) sums.offsets[4 * a + i] += column[i];
+  }
+  _mm256_store_pd(column, foldHalves(offset_square));
+  sums.offset_square += column[0];  // every lane of a half holds its sum
+}
+
+#undef CERTREG_AVX512
+
 #endif
 
 }  // namespace certreg::accumulation_kernels

@@ -1,8 +1,8 @@
 #pragma once
 
-// The quadratic form's sums over point-to-plane terms in AVX2 and FMA, for the CPUs that have
-// them (sdp_kernels::haveAvx2), chosen at run time like the SDP solver's kernels and on raw
-// arrays for the same reason (the library is compiled for baseline x86-64).
+// The quadratic form's sums over point-to-plane terms in AVX-512 or in AVX2 and FMA, for the CPUs
+// that have them (haveAvx512, sdp_kernels::haveAvx2), chosen at run time like the SDP solver's
+// kernels and on raw arrays for the same reason (the library is compiled for baseline x86-64).
 
 #include <cstddef>
 
@@ -33,6 +33,14 @@ struct Columns3 {
 void addPlanesAvx2(Columns3 x, Columns3 y, Columns3 normals, const double* weights,
                    std::ptrdiff_t count, const double* source_centre, const double* target_centre,
                    PlaneSums& sums);
+
+// Whether this CPU runs addPlanesAvx512 (AVX2 and FMA, AVX-512 F and VL; checked once).
+bool haveAvx512();
+
+// addPlanesAvx2's sums, two columns a register: the same to rounding, in another order.
+void addPlanesAvx512(Columns3 x, Columns3 y, Columns3 normals, const double* weights,
+                     std::ptrdiff_t count, const double* source_centre, const double* target_centre,
+                     PlaneSums& sums);
 #endif
 
 }  // namespace certreg::accumulation_kernels

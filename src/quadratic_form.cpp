@@ -136,14 +136,16 @@ void addPlanes(QuadraticFormAccumulator& accumulator, const Eigen::Ref<const Eig
 
 }  // namespace
 
-bool QuadraticFormAccumulator::addPointToPlanesAvx2(
+bool QuadraticFormAccumulator::addPointToPlanesSimd(
     const Eigen::Ref<const Eigen::Matrix3Xd>& x, const Eigen::Ref<const Eigen::Matrix3Xd>& y,
     const Eigen::Ref<const Eigen::Matrix3Xd>& normals, const double* weights) {
 #if CERTREG_HAVE_AVX2_KERNELS
   if (!sdp_kernels::haveAvx2()) return false;
   accumulation_kernels::PlaneSums sums;
-  accumulation_kernels::addPlanesAvx2(columnsOf(x), columnsOf(y), columnsOf(normals), weights,
-                                      x.cols(), source_centre_.data(), target_centre_.data(), sums);
+  const auto kernel = accumulation_kernels::haveAvx512() ? accumulation_kernels::addPlanesAvx512
+                                                         : accumulation_kernels::addPlanesAvx2;
+  kernel(columnsOf(x), columnsOf(y), columnsOf(normals), weights, x.cols(), source_centre_.data(),
+         target_centre_.data(), sums);
   rank_one_moments_ += Eigen::Map<const Eigen::Matrix<double, 10, 6>>(sums.moments);
   offsets_ += Eigen::Map<const Eigen::Matrix<double, 4, 3>>(sums.offsets);
   offset_square_ += sums.offset_square;
@@ -164,7 +166,7 @@ void QuadraticFormAccumulator::addPointToPlanes(const Eigen::Ref<const Eigen::Ma
                                                 const Eigen::Ref<const Eigen::Matrix3Xd>& y,
                                                 const Eigen::Ref<const Eigen::Matrix3Xd>& normals) {
   checkPlaneCounts(x, y, normals);
-  if (addPointToPlanesAvx2(x, y, normals, nullptr)) return;
+  if (addPointToPlanesSimd(x, y, normals, nullptr)) return;
   addPlanes(*this, x, y, normals, [](Eigen::Index) { return 1.0; });
 }
 
@@ -176,7 +178,7 @@ void QuadraticFormAccumulator::addPointToPlanes(const Eigen::Ref<const Eigen::Ma
   if (weights.size() != x.cols()) {
     throw std::invalid_argument("addPointToPlanes: weights and points differ in count");
   }
-  if (addPointToPlanesAvx2(x, y, normals, weights.data())) return;
+  if (addPointToPlanesSimd(x, y, normals, weights.data())) return;
   addPlanes(*this, x, y, normals, [&weights](Eigen::Index i) { return weights(i); });
 }
 

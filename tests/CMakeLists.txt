@@ -11,6 +11,8 @@ add_executable(certreg_tests
   test_correspondence_file.cpp)
 target_link_libraries(certreg_tests PRIVATE certreg::certreg certreg_oracle GTest::gtest_main
   certreg_warnings)
+# The accumulation kernels are tested one by one through their internal header.
+target_include_directories(certreg_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_definitions(certreg_tests PRIVATE
   CERTREG_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   CERTREG_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")

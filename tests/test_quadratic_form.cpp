@@ -4,6 +4,7 @@
 #include <random>
 #include <stdexcept>
 
+#include "accumulation_kernels.hpp"
 #include "certreg/quadratic_form.hpp"
 #include "certreg/synthetic.hpp"
 #include "oracle.hpp"
@@ -109,6 +110,98 @@ TEST(QuadraticForm, BatchOfPlanesEqualsTheTermByTermSums) {
   one_single.addPointToPlane(x.col(count - 1), y.col(count - 1), normals.col(count - 1));
   expectSameSums(one.form(), one_single.form());
 }
+
+#if CERTREG_HAVE_AVX2_KERNELS
+// The plane sums from their definition (accumulation_kernels::PlaneSums), term by term.
+accumulation_kernels::PlaneSums definedPlaneSums(const Eigen::Matrix3Xd& x,
+                                                 const Eigen::Matrix3Xd& y,
+                                                 const Eigen::Matrix3Xd& normals,
+                                                 const Eigen::VectorXd& weights,
+                                                 const Eigen::Vector3d& source_centre,
+                                                 const Eigen::Vector3d& target_centre) {
+  accumulation_kernels::PlaneSums sums;
+  for (Eigen::Index i = 0; i < x.cols(); ++i) {
+    Eigen::Vector4d xt;
+    xt << x.col(i) - source_centre, 1.0;
+    const Eigen::Vector3d c = normals.col(i);
+    const double distance = c.dot(y.col(i) - target_centre);
+    double p[10], q[6];
+    for (int a = 0, k = 0; a < 4; ++a) {
+      for (int b = a; b < 4; ++b) p[k++] = xt(a) * xt(b);
+    }
+    for (int a = 0, k = 0; a < 3; ++a) {
+      for (int b = a; b < 3; ++b) q[k++] = c(a) * c(b);
+    }
+    for (int k = 0; k < 6; ++k) {
+      for (int j = 0; j < 10; ++j) sums.moments[10 * k + j] += weights(i) * p[j] * q[k];
+    }
+    for (int a = 0; a < 3; ++a) {
+      for (int j = 0; j < 4; ++j) sums.offsets[4 * a + j] += weights(i) * distance * xt(j) * c(a);
+    }
+    sums.offset_square += weights(i) * distance * distance;
+  }
+  return sums;
+}
+
+// Each SIMD kernel, on every count up to 9 and a long batch, contiguous and strided: the sums
+// of the definition to rounding, relative to the largest of each group.
+template <typename Kernel>
+void expectKernelGivesTheDefinedSums(Kernel kernel) {
+  std::mt19937_64 rng(47);
+  std::normal_distribution<double> normal;
+  const Eigen::Vector3d source_centre(0.5, -1.0, 2.0), target_centre(-0.2, 0.3, 0.1);
+  for (Eigen::Index count : {1, 2, 3, 4, 5, 6, 7, 8, 9, 1001}) {
+    Eigen::MatrixXd wide(5, count);
+    wide.setRandom();
+    const Eigen::Matrix3Xd x = wide.topRows<3>();
+    Eigen::Matrix3Xd y(3, count), normals(3, count);
+    Eigen::VectorXd weights(count);
+    for (Eigen::Index i = 0; i < count; ++i) {
+      y.col(i) = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+      normals.col(i) = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+      weights(i) = i % 5 == 0 ? 0.0 : std::abs(normal(rng));
+    }
+    const accumulation_kernels::PlaneSums expected =
+        definedPlaneSums(x, y, normals, weights, source_centre, target_centre);
+    const accumulation_kernels::Columns3 strided_x{wide.data(), 5}, ys{y.data(), 3},
+        ns{normals.data(), 3};
+    accumulation_kernels::PlaneSums sums;
+    kernel(strided_x, ys, ns, weights.data(), count, source_centre.data(), target_centre.data(),
+           sums);
+    const Eigen::Map<const Eigen::VectorXd> moments(sums.moments, 60),
+        expected_moments(expected.moments, 60), offsets(sums.offsets, 12),
+        expected_offsets(expected.offsets, 12);
+    EXPECT_LE((moments - expected_moments).cwiseAbs().maxCoeff(),
+              1e-13 * expected_moments.cwiseAbs().maxCoeff())
+        << count;
+    EXPECT_LE((offsets - expected_offsets).cwiseAbs().maxCoeff(),
+              1e-13 * expected_offsets.cwiseAbs().maxCoeff())
+        << count;
+    EXPECT_NEAR(sums.offset_square, expected.offset_square, 1e-13 * expected.offset_square)
+        << count;
+    // Weight 1 where weights is null.
+    const accumulation_kernels::PlaneSums unit_expected =
+        definedPlaneSums(x, y, normals, Eigen::VectorXd::Ones(count), source_centre, target_centre);
+    accumulation_kernels::PlaneSums unit;
+    kernel(strided_x, ys, ns, nullptr, count, source_centre.data(), target_centre.data(), unit);
+    EXPECT_NEAR(unit.offset_square, unit_expected.offset_square,
+                1e-13 * unit_expected.offset_square)
+        << count;
+    EXPECT_NEAR(unit.moments[59], unit_expected.moments[59], 1e-13 * unit_expected.moments[59])
+        << count;
+  }
+}
+
+TEST(QuadraticForm, Avx2PlaneKernelGivesTheDefinedSums) {
+  if (!sdp_kernels::haveAvx2()) GTEST_SKIP() << "this CPU lacks AVX2 or FMA";
+  expectKernelGivesTheDefinedSums(accumulation_kernels::addPlanesAvx2);
+}
+
+TEST(QuadraticForm, Avx512PlaneKernelGivesTheDefinedSums) {
+  if (!accumulation_kernels::haveAvx512()) GTEST_SKIP() << "this CPU lacks AVX-512 F and VL";
+  expectKernelGivesTheDefinedSums(accumulation_kernels::addPlanesAvx512);
+}
+#endif
 
 TEST(QuadraticForm, BatchOfPlanesRejectsMismatchedSizes) {
   QuadraticFormAccumulator accumulator(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero());

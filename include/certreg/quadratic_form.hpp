@@ -47,9 +47,9 @@ class QuadraticFormAccumulator {
   void addPointToPlane(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
                        const Eigen::Vector3d& normal, double weight = 1.0);
   /// addPointToPlane for every column of x, y and normals (3 x count each), with weight 1 or
-  /// the entries of `weights`: the same sums to rounding, faster (with AVX2 and FMA, where the
-  /// CPU has them, summed in registers a block of columns at a time; the columns ahead are
-  /// prefetched).
+  /// the entries of `weights`: the same sums to rounding, faster (where the CPU has AVX-512,
+  /// summed in registers two columns at a time; else with AVX2 and FMA, a block of columns at a
+  /// time; the columns ahead are prefetched).
   /// Throws std::invalid_argument on mismatched sizes.
   void addPointToPlanes(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
                         const Eigen::Ref<const Eigen::Matrix3Xd>& y,
@@ -69,9 +69,9 @@ class QuadraticFormAccumulator {
   /// A term w c c^T with centred x and y.
   void addRankOne(const Eigen::Vector3d& x, const Eigen::Vector3d& y, const Eigen::Vector3d& c,
                   double weight);
-  /// addPointToPlanes by the AVX2 kernel, weights null for weight 1; false (nothing added) when
-  /// the CPU lacks AVX2 or FMA.
-  bool addPointToPlanesAvx2(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
+  /// addPointToPlanes by the AVX-512 kernel or else the AVX2 one, weights null for weight 1;
+  /// false (nothing added) when the CPU lacks AVX2 or FMA.
+  bool addPointToPlanesSimd(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
                             const Eigen::Ref<const Eigen::Matrix3Xd>& y,
                             const Eigen::Ref<const Eigen::Matrix3Xd>& normals,
                             const double* weights);
