@@ -39,18 +39,21 @@ __attribute__((target("avx2,fma"))) inline Products products(__m256d xt, double 
 }
 
 // moments[k] += p(x) q_k(c) over the block's columns, for the three products q_k = c_a c_b of
-// the upper triangle of c c^T from position kFirst (0: c0 c0, c0 c1, c0 c2; 3: c1 c1, c1 c2,
-// c2 c2): nine accumulators, in registers for the whole block.
+// the upper triangle of c c^T from k = kFirst (0: c0 c0, c0 c1, c0 c2; 3: c1 c1, c1 c2, c2 c2):
+// nine accumulators, in registers for the whole block.
 template <int kFirst>
 __attribute__((target("avx2,fma"))) inline void addMomentsBlock(Columns3 x, Columns3 normals,
                                                                 const double* weights,
                                                                 std::ptrdiff_t begin,
                                                                 std::ptrdiff_t end, __m256d source,
-                                                                __m256d (&moments)[3][3]) {
+                                                                __m256d (&moments)[6][3]) {
+  __m256d* const first = moments[kFirst];
+  __m256d* const second = moments[kFirst + 1];
+  __m256d* const third = moments[kFirst + 2];
   // Named locals: GCC keeps an array of accumulators in memory, storing it at every term.
-  __m256d m00 = moments[0][0], m01 = moments[0][1], m02 = moments[0][2];
-  __m256d m10 = moments[1][0], m11 = moments[1][1], m12 = moments[1][2];
-  __m256d m20 = moments[2][0], m21 = moments[2][1], m22 = moments[2][2];
+  __m256d m00 = first[0], m01 = first[1], m02 = first[2];
+  __m256d m10 = second[0], m11 = second[1], m12 = second[2];
+  __m256d m20 = third[0], m21 = third[1], m22 = third[2];
   for (std::ptrdiff_t i = begin; i < end; ++i) {
     const double* c = normals.address(i);
     const Products p = products(homogeneous(x, i, source), weights == nullptr ? 1.0 : weights[i]);
@@ -77,15 +80,33 @@ __attribute__((target("avx2,fma"))) inline void addMomentsBlock(Columns3 x, Colu
     m21 = _mm256_fmadd_pd(p.part[1], q2, m21);
     m22 = _mm256_fmadd_pd(p.part[2], q2, m22);
   }
-  moments[0][0] = m00;
-  moments[0][1] = m01;
-  moments[0][2] = m02;
-  moments[1][0] = m10;
-  moments[1][1] = m11;
-  moments[1][2] = m12;
-  moments[2][0] = m20;
-  moments[2][1] = m21;
-  moments[2][2] = m22;
+  first[0] = m00;
+  first[1] = m01;
+  first[2] = m02;
+  second[0] = m10;
+  second[1] = m11;
+  second[2] = m12;
+  third[0] = m20;
+  third[1] = m21;
+  third[2] = m22;
+}
+
+// Adds the kernels' registers to `sums`: moments[k] holds column k of the 10 x 6 moments in its
+// lanes 0 to 9, offsets[a] column a of the 4 x 3 offsets.
+__attribute__((target("avx2,fma"))) inline void addRegisters(const __m256d (&moments)[6][3],
+                                                             const __m256d (&offsets)[3],
+                                                             double offset_square,
+                                                             PlaneSums& sums) {
+  alignas(32) double column[12];
+  for (int k = 0; k < 6; ++k) {
+    for (int part = 0; part < 3; ++part) _mm256_store_pd(column + 4 * part, moments[k][part]);
+    for (int i = 0; i < 10; ++i) sums.moments[10 * k + i] += column[i];
+  }
+  for (int a = 0; a < 3; ++a) {
+    _mm256_store_pd(column, offsets[a]);
+    for (int i = 0; i < 4; ++i) sums.offsets[4 * a + i] += column[i];
+  }
+  sums.offset_square += offset_square;
 }
 
 }  // namespace
@@ -99,13 +120,9 @@ __attribute__((target("avx2,fma"))) void addPlanesAvx2(Columns3 x, Columns3 y, C
                                                        const double* source_centre,
                                                        const double* target_centre,
                                                        PlaneSums& sums) {
-  __m256d first_moments[3][3];
-  __m256d last_moments[3][3];
-  for (int k = 0; k < 3; ++k) {
-    for (int part = 0; part < 3; ++part) {
-      first_moments[k][part] = _mm256_setzero_pd();
-      last_moments[k][part] = _mm256_setzero_pd();
-    }
+  __m256d moments[6][3];
+  for (auto& products_of_q : moments) {
+    for (__m256d& part : products_of_q) part = _mm256_setzero_pd();
   }
   __m256d offsets[3] = {_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd()};
   __m128d offset_square = _mm_setzero_pd();
@@ -113,8 +130,8 @@ __attribute__((target("avx2,fma"))) void addPlanesAvx2(Columns3 x, Columns3 y, C
   const __m256d target = _mm256_setr_pd(target_centre[0], target_centre[1], target_centre[2], 0.0);
   for (std::ptrdiff_t begin = 0; begin < count; begin += kBlock) {
     const std::ptrdiff_t end = std::min(count, begin + kBlock);
-    addMomentsBlock<0>(x, normals, weights, begin, end, source, first_moments);
-    addMomentsBlock<3>(x, normals, weights, begin, end, source, last_moments);
+    addMomentsBlock<0>(x, normals, weights, begin, end, source, moments);
+    addMomentsBlock<3>(x, normals, weights, begin, end, source, moments);
     for (std::ptrdiff_t i = begin; i < end; ++i) {
       if (i + kBlock < count) {  // the next block's columns, one block ahead
         _mm_prefetch(reinterpret_cast<const char*>(x.address(i + kBlock)), _MM_HINT_T0);
@@ -139,19 +156,7 @@ __attribute__((target("avx2,fma"))) void addPlanesAvx2(Columns3 x, Columns3 y, C
           _mm_fmadd_sd(_mm_mul_sd(_mm_set_sd(weight), distance), distance, offset_square);
     }
   }
-  alignas(32) double column[12];
-  for (int k = 0; k < 3; ++k) {
-    for (int half = 0; half < 2; ++half) {
-      const __m256d(&moments)[3][3] = half == 0 ? first_moments : last_moments;
-      for (int part = 0; part < 3; ++part) _mm256_store_pd(column + 4 * part, moments[k][part]);
-      for (int i = 0; i < 10; ++i) sums.moments[10 * (3 * half + k) + i] += column[i];
-    }
-  }
-  for (int a = 0; a < 3; ++a) {
-    _mm256_store_pd(column, offsets[a]);
-    for (int i = 0; i < 4; ++i) sums.offsets[4 * a + i] += column[i];
-  }
-  sums.offset_square += _mm_cvtsd_f64(offset_square);
+  addRegisters(moments, offsets, _mm_cvtsd_f64(offset_square), sums);
 }
 
 bool haveAvx512() {
@@ -174,13 +179,18 @@ CERTREG_AVX512 inline __m512d halves(__m256d first, __m256d next) {
   return _mm512_maskz_insertf64x4(0xFF, _mm512_castpd256_pd512(first), next, 1);
 }
 
-// Columns i and i + 1 in the two halves, each as loadColumn reads it; the upper half 0 when
+// Columns i and i + 1 by loadColumn, in the two halves; the upper half 0 when
 // there is no column i + 1.
 CERTREG_AVX512 inline __m512d loadPair(Columns3 columns, std::ptrdiff_t i, bool second) {
-  const __m256d first = _mm256_maskz_loadu_pd(0x7, columns.address(i));
-  const __m256d next =
-      second ? _mm256_maskz_loadu_pd(0x7, columns.address(i + 1)) : _mm256_setzero_pd();
-  return halves(first, next);
+  return halves(loadColumn(columns, i), second ? loadColumn(columns, i + 1) : _mm256_setzero_pd());
+}
+
+// m0, m1, m2 += p0 q, p1 q, p2 q: the three parts of p(x) times one product q_k(c).
+CERTREG_AVX512 inline void addProducts(__m512d p0, __m512d p1, __m512d p2, __m512d q, __m512d& m0,
+                                       __m512d& m1, __m512d& m2) {
+  m0 = _mm512_fmadd_pd(p0, q, m0);
+  m1 = _mm512_fmadd_pd(p1, q, m1);
+  m2 = _mm512_fmadd_pd(p2, q, m2);
 }
 
 // The sum of a register's two halves.
@@ -223,30 +233,12 @@ CERTREG_AVX512 void addPlanesAvx512(Columns3 x, Columns3 y, Columns3 normals, co
     const __m512d c0 = permuteInHalves<0x00>(c);
     const __m512d c1 = permuteInHalves<0x55>(c);
     const __m512d c2 = permuteInHalves<0xAA>(c);
-    __m512d q = _mm512_mul_pd(c0, c0);
-    m00 = _mm512_fmadd_pd(p0, q, m00);
-    m01 = _mm512_fmadd_pd(p1, q, m01);
-    m02 = _mm512_fmadd_pd(p2, q, m02);
-    q = _mm512_mul_pd(c0, c1);
-    m10 = _mm512_fmadd_pd(p0, q, m10);
-    m11 = _mm512_fmadd_pd(p1, q, m11);
-    m12 = _mm512_fmadd_pd(p2, q, m12);
-    q = _mm512_mul_pd(c0, c2);
-    m20 = _mm512_fmadd_pd(p0, q, m20);
-    m21 = _mm512_fmadd_pd(p1, q, m21);
-    m22 = _mm512_fmadd_pd(p2, q, m22);
-    q = _mm512_mul_pd(c1, c1);
-    m30 = _mm512_fmadd_pd(p0, q, m30);
-    m31 = _mm512_fmadd_pd(p1, q, m31);
-    m32 = _mm512_fmadd_pd(p2, q, m32);
-    q = _mm512_mul_pd(c1, c2);
-    m40 = _mm512_fmadd_pd(p0, q, m40);
-    m41 = _mm512_fmadd_pd(p1, q, m41);
-    m42 = _mm512_fmadd_pd(p2, q, m42);
-    q = _mm512_mul_pd(c2, c2);
-    m50 = _mm512_fmadd_pd(p0, q, m50);
-    m51 = _mm512_fmadd_pd(p1, q, m51);
-    m52 = _mm512_fmadd_pd(p2, q, m52);
+    addProducts(p0, p1, p2, _mm512_mul_pd(c0, c0), m00, m01, m02);
+    addProducts(p0, p1, p2, _mm512_mul_pd(c0, c1), m10, m11, m12);
+    addProducts(p0, p1, p2, _mm512_mul_pd(c0, c2), m20, m21, m22);
+    addProducts(p0, p1, p2, _mm512_mul_pd(c1, c1), m30, m31, m32);
+    addProducts(p0, p1, p2, _mm512_mul_pd(c1, c2), m40, m41, m42);
+    addProducts(p0, p1, p2, _mm512_mul_pd(c2, c2), m50, m51, m52);
     // distance = c.y (c's lane 3 is 0), summed across each half and broadcast within it.
     __m512d products_c_y = _mm512_mul_pd(c, _mm512_sub_pd(loadPair(y, i, second), target));
     products_c_y = _mm512_add_pd(products_c_y, permuteInHalves<0xB1>(products_c_y));
@@ -259,20 +251,13 @@ CERTREG_AVX512 void addPlanesAvx512(Columns3 x, Columns3 y, Columns3 normals, co
   }
   const __m512d moments[6][3] = {{m00, m01, m02}, {m10, m11, m12}, {m20, m21, m22},
                                  {m30, m31, m32}, {m40, m41, m42}, {m50, m51, m52}};
-  alignas(32) double column[12];
+  __m256d folded_moments[6][3];
   for (int k = 0; k < 6; ++k) {
-    for (int part = 0; part < 3; ++part) {
-      _mm256_store_pd(column + 4 * part, foldHalves(moments[k][part]));
-    }
-    for (int i = 0; i < 10; ++i) sums.moments[10 * k + i] += column[i];
+    for (int part = 0; part < 3; ++part) folded_moments[k][part] = foldHalves(moments[k][part]);
   }
-  const __m512d offsets[3] = {offset0, offset1, offset2};
-  for (int a = 0; a < 3; ++a) {
-    _mm256_store_pd(column, foldHalves(offsets[a]));
-    for (int i = 0; i < 4; ++i) sums.offsets[4 * a + i] += column[i];
-  }
-  _mm256_store_pd(column, foldHalves(offset_square));
-  sums.offset_square += column[0];  // every lane of a half holds its sum
+  const __m256d folded_offsets[3] = {foldHalves(offset0), foldHalves(offset1), foldHalves(offset2)};
+  // Every lane of a half holds its sum.
+  addRegisters(folded_moments, folded_offsets, _mm256_cvtsd_f64(foldHalves(offset_square)), sums);
 }
 
 #undef CERTREG_AVX512
