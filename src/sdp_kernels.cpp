@@ -46,14 +46,38 @@ __attribute__((target("avx2,fma"))) inline void store(const Column& column, doub
 
 }  // namespace
 
-__attribute__((target("avx2,fma"))) void multiplyAvx2(const double* A, const double* B, double* C,
-                                                      Shape shape) {
+namespace {
+
+// The product over the nonzeros of B that `shape` allows, every loop bound a constant: fully
+// unrolled, it runs in half the time of the same loops with run-time bounds.
+template <Shape shape>
+__attribute__((target("avx2,fma"))) inline void multiplyShaped(const double* A, const double* B,
+                                                               double* C) {
+#pragma GCC unroll 10
   for (int j = 0; j < 10; ++j) {
     const int first = shape == Shape::kLowerTriangular ? j : 0;
     const int last = shape == Shape::kUpperTriangular ? j : 9;
     Column sum = zeroColumn();
+#pragma GCC unroll 10
     for (int k = first; k <= last; ++k) addScaled(A + 10 * k, B[10 * j + k], sum);
     store(sum, C + 10 * j);
+  }
+}
+
+}  // namespace
+
+__attribute__((target("avx2,fma"))) void multiplyAvx2(const double* A, const double* B, double* C,
+                                                      Shape shape) {
+  switch (shape) {
+    case Shape::kFull:
+      multiplyShaped<Shape::kFull>(A, B, C);
+      return;
+    case Shape::kUpperTriangular:
+      multiplyShaped<Shape::kUpperTriangular>(A, B, C);
+      return;
+    case Shape::kLowerTriangular:
+      multiplyShaped<Shape::kLowerTriangular>(A, B, C);
+      return;
   }
 }
 
@@ -65,12 +89,20 @@ __attribute__((target("avx2,fma"))) void gramAvx2(const double* W, int m, double
   }
 }
 
-// Two columns at a time: two independent chains of additions, as in the portable kernel.
-__attribute__((target("avx2,fma"))) void sandwichAvx2(const Term* terms, int count, const double* X,
-                                                      const double* S_inv, double* B) {
+namespace {
+
+// Two columns at a time: two independent chains of additions, as in the portable kernel. With a
+// constant count (kCount > 0) every loop is unrolled.
+template <int kCount>
+__attribute__((target("avx2,fma"))) inline void sandwichCounted(const Term* terms, int count,
+                                                                const double* X,
+                                                                const double* S_inv, double* B) {
+  if constexpr (kCount > 0) count = kCount;
+#pragma GCC unroll 5
   for (int j = 0; j < 10; j += 2) {
     Column first = zeroColumn();
     Column second = zeroColumn();
+#pragma GCC unroll 8
     for (int t = 0; t < count; ++t) {
       const Term& term = terms[t];
       const double* x = X + 10 * term.row;
@@ -79,6 +111,25 @@ __attribute__((target("avx2,fma"))) void sandwichAvx2(const Term* terms, int cou
     }
     store(first, B + 10 * j);
     store(second, B + 10 * (j + 1));
+  }
+}
+
+}  // namespace
+
+__attribute__((target("avx2,fma"))) void sandwichAvx2(const Term* terms, int count, const double* X,
+                                                      const double* S_inv, double* B) {
+  switch (count) {  // the counts of the registration relaxations' constraints
+    case 1:
+      sandwichCounted<1>(terms, count, X, S_inv, B);
+      return;
+    case 4:
+      sandwichCounted<4>(terms, count, X, S_inv, B);
+      return;
+    case 6:
+      sandwichCounted<6>(terms, count, X, S_inv, B);
+      return;
+    default:
+      sandwichCounted<0>(terms, count, X, S_inv, B);
   }
 }
 
