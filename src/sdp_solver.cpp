@@ -161,16 +161,14 @@ struct Iterates {
   // registers, a multiple of a column of `left` per term (1.6 times as fast as Eigen's
   // lazyProduct at 10 x 10; with AVX2 and FMA 1.7 times as fast again), over the nonzeros of
   // that column of `right` only when it is triangular.
-  template <Shape shape = Shape::kFull, typename Lhs, typename Rhs>
-  void multiply(const Lhs& left, const Rhs& right, Matrix& product) const {
+  template <Shape shape = Shape::kFull>
+  void multiply(const Matrix& left, const Matrix& right, Matrix& product) const {
     if constexpr (N == Eigen::Dynamic) {
       product.noalias() = left.lazyProduct(right);
     } else {
 #if CERTREG_HAVE_AVX2_KERNELS
       if (use_avx2) {
-        const Matrix& dense_left = left;  // evaluates a transposed factor
-        const Matrix& dense_right = right;
-        sdp_kernels::multiplyAvx2(dense_left.data(), dense_right.data(), product.data(), shape);
+        sdp_kernels::multiplyAvx2(left.data(), right.data(), product.data(), shape);
         return;
       }
 #endif
@@ -350,8 +348,12 @@ struct Iterates {
     return in_place.info() == Eigen::Success;
   }
 
-  // S^-1 = U_S U_S^T.
-  void formInverseOfS() { multiply<Shape::kLowerTriangular>(U_S, U_S.transpose(), S_inv); }
+  // S^-1 = U_S U_S^T, its factors as matrices (a transposed expression would be evaluated into
+  // a temporary at every call).
+  void formInverseOfS() {
+    T2 = U_S.transpose();  // free until the directions
+    multiply<Shape::kLowerTriangular>(U_S, T2, S_inv);
+  }
 
   // U = L^-T for a lower-triangular L (U upper triangular), one column at a time: row i of
   // L^-1 is (e_i - sum_{k<i} L(i, k) (row k of L^-1)) / L(i, i), a column of U.
