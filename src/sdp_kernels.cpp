@@ -97,13 +97,13 @@ template <int kCount>
 __attribute__((target("avx2,fma"))) inline void sandwichCounted(const Term* terms, int count,
                                                                 const double* X,
                                                                 const double* S_inv, double* B) {
-  if constexpr (kCount > 0) count = kCount;
+  const int term_count = kCount > 0 ? kCount : count;
 #pragma GCC unroll 5
   for (int j = 0; j < 10; j += 2) {
     Column first = zeroColumn();
     Column second = zeroColumn();
 #pragma GCC unroll 8
-    for (int t = 0; t < count; ++t) {
+    for (int t = 0; t < term_count; ++t) {
       const Term& term = terms[t];
       const double* x = X + 10 * term.row;
       addScaled(x, term.value * S_inv[10 * j + term.col], first);
