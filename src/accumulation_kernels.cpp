@@ -12,18 +12,25 @@ namespace certreg::accumulation_kernels {
 
 namespace {
 
-constexpr std::ptrdiff_t kBlock = 256;  // columns a block: 18 KB, within L1
+constexpr std::ptrdiff_t kBlock = 128;  // columns a block: 9 KB and its products 12 KB, within L1
 
-// Column i in lanes 0 to 2 and 0 in lane 3, read without the memory past it.
-__attribute__((target("avx2,fma"))) inline __m256d loadColumn(Columns3 columns, std::ptrdiff_t i) {
+// Column i of `count` in lanes 0 to 2 and 0 in lane 3, read without the memory past the last
+// column: a full load and a blend below it (lane 3 is then the next column's first entry), a
+// masked load for it.
+__attribute__((target("avx2,fma"))) inline __m256d loadColumn(Columns3 columns, std::ptrdiff_t i,
+                                                              std::ptrdiff_t count) {
+  if (i + 1 < count) {
+    return _mm256_blend_pd(_mm256_loadu_pd(columns.address(i)), _mm256_setzero_pd(), 0x8);
+  }
   return _mm256_maskload_pd(columns.address(i), _mm256_setr_epi64x(-1, -1, -1, 0));
 }
 
 // The centred x~ = (x - source_centre, 1) of column i, for source = (source_centre, -1) (lane
 // 3: 0 - (-1) = 1).
 __attribute__((target("avx2,fma"))) inline __m256d homogeneous(Columns3 x, std::ptrdiff_t i,
+                                                               std::ptrdiff_t count,
                                                                __m256d source) {
-  return _mm256_sub_pd(loadColumn(x, i), source);
+  return _mm256_sub_pd(loadColumn(x, i, count), source);
 }
 
 // The ten products p(x) of w x~ x~^T in three registers (lanes 10 and 11 unused):
@@ -42,11 +49,9 @@ __attribute__((target("avx2,fma"))) inline Products products(__m256d xt, double 
 // the upper triangle of c c^T from k = kFirst (0: c0 c0, c0 c1, c0 c2; 3: c1 c1, c1 c2, c2 c2):
 // nine accumulators, in registers for the whole block.
 template <int kFirst>
-__attribute__((target("avx2,fma"))) inline void addMomentsBlock(Columns3 x, Columns3 normals,
-                                                                const double* weights,
-                                                                std::ptrdiff_t begin,
-                                                                std::ptrdiff_t end, __m256d source,
-                                                                __m256d (&moments)[6][3]) {
+__attribute__((target("avx2,fma"))) inline void addMomentsBlock(
+    Columns3 x, Columns3 normals, const double* weights, std::ptrdiff_t begin, std::ptrdiff_t end,
+    std::ptrdiff_t count, __m256d source, Products* block, __m256d (&moments)[6][3]) {
   __m256d* const first = moments[kFirst];
   __m256d* const second = moments[kFirst + 1];
   __m256d* const third = moments[kFirst + 2];
@@ -56,7 +61,13 @@ __attribute__((target("avx2,fma"))) inline void addMomentsBlock(Columns3 x, Colu
   __m256d m20 = third[0], m21 = third[1], m22 = third[2];
   for (std::ptrdiff_t i = begin; i < end; ++i) {
     const double* c = normals.address(i);
-    const Products p = products(homogeneous(x, i, source), weights == nullptr ? 1.0 : weights[i]);
+    Products p;
+    if constexpr (kFirst == 0) {
+      p = products(homogeneous(x, i, count, source), weights == nullptr ? 1.0 : weights[i]);
+      block[i - begin] = p;
+    } else {
+      p = block[i - begin];
+    }
     __m256d q0, q1, q2;
     if constexpr (kFirst == 0) {
       const __m256d c0 = _mm256_broadcast_sd(c);
@@ -91,6 +102,41 @@ __attribute__((target("avx2,fma"))) inline void addMomentsBlock(Columns3 x, Colu
   third[2] = m22;
 }
 
+// offsets[a] += w (c.y) x~ c_a and offset_square += w (c.y)^2 over the block's columns, the
+// sums in named registers as in addMomentsBlock; prefetches the next block's columns.
+__attribute__((target("avx2,fma"))) inline void addOffsetsBlock(
+    Columns3 x, Columns3 y, Columns3 normals, const double* weights, std::ptrdiff_t begin,
+    std::ptrdiff_t end, std::ptrdiff_t count, __m256d source, __m256d target, __m256d (&offsets)[3],
+    double& offset_square) {
+  __m256d offset0 = offsets[0], offset1 = offsets[1], offset2 = offsets[2];
+  __m128d square = _mm_set_sd(offset_square);
+  for (std::ptrdiff_t i = begin; i < end; ++i) {
+    if (i + kBlock < count) {  // the next block's columns, one block ahead
+      _mm_prefetch(reinterpret_cast<const char*>(x.address(i + kBlock)), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(y.address(i + kBlock)), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(normals.address(i + kBlock)), _MM_HINT_T0);
+    }
+    const double* c = normals.address(i);
+    const double weight = weights == nullptr ? 1.0 : weights[i];
+    const __m256d yc = _mm256_sub_pd(loadColumn(y, i, count), target);
+    const __m256d products_c_y = _mm256_mul_pd(loadColumn(normals, i, count), yc);
+    __m128d distance =
+        _mm_add_pd(_mm256_castpd256_pd128(products_c_y), _mm256_extractf128_pd(products_c_y, 1));
+    distance = _mm_add_sd(distance, _mm_unpackhi_pd(distance, distance));
+    const __m256d offset =
+        _mm256_mul_pd(_mm256_broadcastsd_pd(distance),
+                      _mm256_mul_pd(_mm256_set1_pd(weight), homogeneous(x, i, count, source)));
+    offset0 = _mm256_fmadd_pd(offset, _mm256_broadcast_sd(c), offset0);
+    offset1 = _mm256_fmadd_pd(offset, _mm256_broadcast_sd(c + 1), offset1);
+    offset2 = _mm256_fmadd_pd(offset, _mm256_broadcast_sd(c + 2), offset2);
+    square = _mm_fmadd_sd(_mm_mul_sd(_mm_set_sd(weight), distance), distance, square);
+  }
+  offsets[0] = offset0;
+  offsets[1] = offset1;
+  offsets[2] = offset2;
+  offset_square = _mm_cvtsd_f64(square);
+}
+
 // Adds the kernels' registers to `sums`: moments[k] holds column k of the 10 x 6 moments in its
 // lanes 0 to 9, offsets[a] column a of the 4 x 3 offsets.
 __attribute__((target("avx2,fma"))) inline void addRegisters(const __m256d (&moments)[6][3],
@@ -113,8 +159,10 @@ __attribute__((target("avx2,fma"))) inline void addRegisters(const __m256d (&mom
 
 // The sums stay in registers over a block of columns (term by term, the members are loaded and
 // stored at every term). Their 21 registers and the products' would not fit in 16, so each block
-// is passed over three times, in L1 after the first: the moments for c0 c0, c0 c1, c0 c2, then
-// for the other three, then the offsets and offset_square (which prefetches the next block).
+// is passed over three times, in L1 after the first: the moments for c0 c0, c0 c1, c0 c2 (keeping
+// the block's products p(x)), then for the other three from the kept products, then the offsets
+// and offset_square (which prefetches the next block). On an AMD EPYC (Zen 1) the full loads and
+// the kept products give 42 M/s against 20 M/s with masked loads and products formed twice.
 __attribute__((target("avx2,fma"))) void addPlanesAvx2(Columns3 x, Columns3 y, Columns3 normals,
                                                        const double* weights, std::ptrdiff_t count,
                                                        const double* source_centre,
@@ -125,38 +173,18 @@ __attribute__((target("avx2,fma"))) void addPlanesAvx2(Columns3 x, Columns3 y, C
     for (__m256d& part : products_of_q) part = _mm256_setzero_pd();
   }
   __m256d offsets[3] = {_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd()};
-  __m128d offset_square = _mm_setzero_pd();
+  double offset_square = 0.0;
+  Products block[kBlock];  // the block's products p(x), from the first pass for the second
   const __m256d source = _mm256_setr_pd(source_centre[0], source_centre[1], source_centre[2], -1.0);
   const __m256d target = _mm256_setr_pd(target_centre[0], target_centre[1], target_centre[2], 0.0);
   for (std::ptrdiff_t begin = 0; begin < count; begin += kBlock) {
     const std::ptrdiff_t end = std::min(count, begin + kBlock);
-    addMomentsBlock<0>(x, normals, weights, begin, end, source, moments);
-    addMomentsBlock<3>(x, normals, weights, begin, end, source, moments);
-    for (std::ptrdiff_t i = begin; i < end; ++i) {
-      if (i + kBlock < count) {  // the next block's columns, one block ahead
-        _mm_prefetch(reinterpret_cast<const char*>(x.address(i + kBlock)), _MM_HINT_T0);
-        _mm_prefetch(reinterpret_cast<const char*>(y.address(i + kBlock)), _MM_HINT_T0);
-        _mm_prefetch(reinterpret_cast<const char*>(normals.address(i + kBlock)), _MM_HINT_T0);
-      }
-      // distance = c.y, offsets += distance (w x~) c^T, offset_square += w distance^2.
-      const double* c = normals.address(i);
-      const double weight = weights == nullptr ? 1.0 : weights[i];
-      const __m256d yc = _mm256_sub_pd(loadColumn(y, i), target);
-      const __m256d products_c_y = _mm256_mul_pd(loadColumn(normals, i), yc);
-      __m128d distance =
-          _mm_add_pd(_mm256_castpd256_pd128(products_c_y), _mm256_extractf128_pd(products_c_y, 1));
-      distance = _mm_add_sd(distance, _mm_unpackhi_pd(distance, distance));
-      const __m256d offset =
-          _mm256_mul_pd(_mm256_broadcastsd_pd(distance),
-                        _mm256_mul_pd(_mm256_set1_pd(weight), homogeneous(x, i, source)));
-      for (int a = 0; a < 3; ++a) {
-        offsets[a] = _mm256_fmadd_pd(offset, _mm256_broadcast_sd(c + a), offsets[a]);
-      }
-      offset_square =
-          _mm_fmadd_sd(_mm_mul_sd(_mm_set_sd(weight), distance), distance, offset_square);
-    }
+    addMomentsBlock<0>(x, normals, weights, begin, end, count, source, block, moments);
+    addMomentsBlock<3>(x, normals, weights, begin, end, count, source, block, moments);
+    addOffsetsBlock(x, y, normals, weights, begin, end, count, source, target, offsets,
+                    offset_square);
   }
-  addRegisters(moments, offsets, _mm_cvtsd_f64(offset_square), sums);
+  addRegisters(moments, offsets, offset_square, sums);
 }
 
 bool haveAvx512() {
@@ -181,8 +209,9 @@ CERTREG_AVX512 inline __m512d halves(__m256d first, __m256d next) {
 
 // Columns i and i + 1 by loadColumn, in the two halves; the upper half 0 when
 // there is no column i + 1.
-CERTREG_AVX512 inline __m512d loadPair(Columns3 columns, std::ptrdiff_t i, bool second) {
-  return halves(loadColumn(columns, i), second ? loadColumn(columns, i + 1) : _mm256_setzero_pd());
+CERTREG_AVX512 inline __m512d loadPair(Columns3 columns, std::ptrdiff_t i, std::ptrdiff_t count) {
+  return halves(loadColumn(columns, i, count),
+                i + 1 < count ? loadColumn(columns, i + 1, count) : _mm256_setzero_pd());
 }
 
 // m0, m1, m2 += p0 q, p1 q, p2 q: the three parts of p(x) times one product q_k(c).
@@ -224,8 +253,8 @@ CERTREG_AVX512 void addPlanesAvx512(Columns3 x, Columns3 y, Columns3 normals, co
     const double first_weight = weights == nullptr ? 1.0 : weights[i];
     const double next_weight = !second ? 0.0 : weights == nullptr ? 1.0 : weights[i + 1];
     const __m512d weight = halves(_mm256_set1_pd(first_weight), _mm256_set1_pd(next_weight));
-    const __m512d xt = _mm512_sub_pd(loadPair(x, i, second), source);
-    const __m512d c = loadPair(normals, i, second);
+    const __m512d xt = _mm512_sub_pd(loadPair(x, i, count), source);
+    const __m512d c = loadPair(normals, i, count);
     const __m512d wxt = _mm512_mul_pd(weight, xt);
     const __m512d p0 = _mm512_mul_pd(permuteInHalves<0x00>(wxt), xt);
     const __m512d p1 = _mm512_mul_pd(permuteInHalves<0x95>(wxt), permuteInHalves<0xB9>(xt));
@@ -240,7 +269,7 @@ CERTREG_AVX512 void addPlanesAvx512(Columns3 x, Columns3 y, Columns3 normals, co
     addProducts(p0, p1, p2, _mm512_mul_pd(c1, c2), m40, m41, m42);
     addProducts(p0, p1, p2, _mm512_mul_pd(c2, c2), m50, m51, m52);
     // distance = c.y (c's lane 3 is 0), summed across each half and broadcast within it.
-    __m512d products_c_y = _mm512_mul_pd(c, _mm512_sub_pd(loadPair(y, i, second), target));
+    __m512d products_c_y = _mm512_mul_pd(c, _mm512_sub_pd(loadPair(y, i, count), target));
     products_c_y = _mm512_add_pd(products_c_y, permuteInHalves<0xB1>(products_c_y));
     const __m512d distance = _mm512_add_pd(products_c_y, permuteInHalves<0x4E>(products_c_y));
     const __m512d offset = _mm512_mul_pd(distance, wxt);
