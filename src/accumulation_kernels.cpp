@@ -33,16 +33,21 @@ __attribute__((target("avx2,fma"))) inline __m256d homogeneous(Columns3 x, std::
   return _mm256_sub_pd(loadColumn(x, i, count), source);
 }
 
-// The ten products p(x) of w x~ x~^T in three registers (lanes 10 and 11 unused):
-// (w x0 x0, w x0 x1, w x0 x2, w x0 | w x1 x1, w x1 x2, w x1, w x2 x2 | w x2, w, -, -).
+// The ten products p(x) of w x~ x~^T in two registers and a half:
+// (w x0 x0, w x0 x1, w x0 x2, w x0 | w x1 x1, w x1 x2, w x1, w x2 x2 | w x2, w), and w x~ for
+// the offsets. The half's products take 128-bit instructions, which AMD's Zen 1 runs at twice
+// the rate of 256-bit ones.
 struct Products {
-  __m256d part[3];
+  __m256d part[2];
+  __m128d tail;
+  __m256d weighted;
 };
 __attribute__((target("avx2,fma"))) inline Products products(__m256d xt, double weight) {
   const __m256d wxt = _mm256_mul_pd(_mm256_set1_pd(weight), xt);  // (w x0, w x1, w x2, w)
   return {{_mm256_mul_pd(_mm256_permute4x64_pd(wxt, 0x00), xt),
-           _mm256_mul_pd(_mm256_permute4x64_pd(wxt, 0x95), _mm256_permute4x64_pd(xt, 0xB9)),
-           _mm256_permute4x64_pd(wxt, 0xFE)}};
+           _mm256_mul_pd(_mm256_permute4x64_pd(wxt, 0x95), _mm256_permute4x64_pd(xt, 0xB9))},
+          _mm256_extractf128_pd(wxt, 1),
+          wxt};
 }
 
 // moments[k] += p(x) q_k(c) over the block's columns, for the three products q_k = c_a c_b of
@@ -56,9 +61,10 @@ __attribute__((target("avx2,fma"))) inline void addMomentsBlock(
   __m256d* const second = moments[kFirst + 1];
   __m256d* const third = moments[kFirst + 2];
   // Named locals: GCC keeps an array of accumulators in memory, storing it at every term.
-  __m256d m00 = first[0], m01 = first[1], m02 = first[2];
-  __m256d m10 = second[0], m11 = second[1], m12 = second[2];
-  __m256d m20 = third[0], m21 = third[1], m22 = third[2];
+  __m256d m00 = first[0], m01 = first[1], m10 = second[0], m11 = second[1];
+  __m256d m20 = third[0], m21 = third[1];
+  __m128d m02 = _mm256_castpd256_pd128(first[2]), m12 = _mm256_castpd256_pd128(second[2]);
+  __m128d m22 = _mm256_castpd256_pd128(third[2]);
   for (std::ptrdiff_t i = begin; i < end; ++i) {
     const double* c = normals.address(i);
     Products p;
@@ -83,33 +89,34 @@ __attribute__((target("avx2,fma"))) inline void addMomentsBlock(
     }
     m00 = _mm256_fmadd_pd(p.part[0], q0, m00);
     m01 = _mm256_fmadd_pd(p.part[1], q0, m01);
-    m02 = _mm256_fmadd_pd(p.part[2], q0, m02);
+    m02 = _mm_fmadd_pd(p.tail, _mm256_castpd256_pd128(q0), m02);
     m10 = _mm256_fmadd_pd(p.part[0], q1, m10);
     m11 = _mm256_fmadd_pd(p.part[1], q1, m11);
-    m12 = _mm256_fmadd_pd(p.part[2], q1, m12);
+    m12 = _mm_fmadd_pd(p.tail, _mm256_castpd256_pd128(q1), m12);
     m20 = _mm256_fmadd_pd(p.part[0], q2, m20);
     m21 = _mm256_fmadd_pd(p.part[1], q2, m21);
-    m22 = _mm256_fmadd_pd(p.part[2], q2, m22);
+    m22 = _mm_fmadd_pd(p.tail, _mm256_castpd256_pd128(q2), m22);
   }
   first[0] = m00;
   first[1] = m01;
-  first[2] = m02;
+  first[2] = _mm256_zextpd128_pd256(m02);
   second[0] = m10;
   second[1] = m11;
-  second[2] = m12;
+  second[2] = _mm256_zextpd128_pd256(m12);
   third[0] = m20;
   third[1] = m21;
-  third[2] = m22;
+  third[2] = _mm256_zextpd128_pd256(m22);
 }
 
-// offsets[a] += w (c.y) x~ c_a and offset_square += w (c.y)^2 over the block's columns, the
-// sums in named registers as in addMomentsBlock; prefetches the next block's columns.
+// offsets[a] += w (c.y) x~ c_a and offset_square += w (c.y)^2 over the block's columns, with
+// w x~ from the first pass and the sums in named registers as in addMomentsBlock; prefetches the
+// next block's columns.
 __attribute__((target("avx2,fma"))) inline void addOffsetsBlock(
     Columns3 x, Columns3 y, Columns3 normals, const double* weights, std::ptrdiff_t begin,
-    std::ptrdiff_t end, std::ptrdiff_t count, __m256d source, __m256d target, __m256d (&offsets)[3],
-    double& offset_square) {
+    std::ptrdiff_t end, std::ptrdiff_t count, const double* target_centre, const Products* block,
+    __m256d (&offsets)[3], double& offset_square) {
   __m256d offset0 = offsets[0], offset1 = offsets[1], offset2 = offsets[2];
-  __m128d square = _mm_set_sd(offset_square);
+  double square = offset_square;
   for (std::ptrdiff_t i = begin; i < end; ++i) {
     if (i + kBlock < count) {  // the next block's columns, one block ahead
       _mm_prefetch(reinterpret_cast<const char*>(x.address(i + kBlock)), _MM_HINT_T0);
@@ -118,23 +125,21 @@ __attribute__((target("avx2,fma"))) inline void addOffsetsBlock(
     }
     const double* c = normals.address(i);
     const double weight = weights == nullptr ? 1.0 : weights[i];
-    const __m256d yc = _mm256_sub_pd(loadColumn(y, i, count), target);
-    const __m256d products_c_y = _mm256_mul_pd(loadColumn(normals, i, count), yc);
-    __m128d distance =
-        _mm_add_pd(_mm256_castpd256_pd128(products_c_y), _mm256_extractf128_pd(products_c_y, 1));
-    distance = _mm_add_sd(distance, _mm_unpackhi_pd(distance, distance));
-    const __m256d offset =
-        _mm256_mul_pd(_mm256_broadcastsd_pd(distance),
-                      _mm256_mul_pd(_mm256_set1_pd(weight), homogeneous(x, i, count, source)));
+    // In scalars: about 8% of the kernel faster on Zen 1 than a 256-bit product and its sum.
+    const double* target_point = y.address(i);
+    const double distance = c[0] * (target_point[0] - target_centre[0]) +
+                            c[1] * (target_point[1] - target_centre[1]) +
+                            c[2] * (target_point[2] - target_centre[2]);
+    const __m256d offset = _mm256_mul_pd(_mm256_set1_pd(distance), block[i - begin].weighted);
     offset0 = _mm256_fmadd_pd(offset, _mm256_broadcast_sd(c), offset0);
     offset1 = _mm256_fmadd_pd(offset, _mm256_broadcast_sd(c + 1), offset1);
     offset2 = _mm256_fmadd_pd(offset, _mm256_broadcast_sd(c + 2), offset2);
-    square = _mm_fmadd_sd(_mm_mul_sd(_mm_set_sd(weight), distance), distance, square);
+    square += weight * distance * distance;
   }
   offsets[0] = offset0;
   offsets[1] = offset1;
   offsets[2] = offset2;
-  offset_square = _mm_cvtsd_f64(square);
+  offset_square = square;
 }
 
 // Adds the kernels' registers to `sums`: moments[k] holds column k of the 10 x 6 moments in its
@@ -176,12 +181,11 @@ __attribute__((target("avx2,fma"))) void addPlanesAvx2(Columns3 x, Columns3 y, C
   double offset_square = 0.0;
   Products block[kBlock];  // the block's products p(x), from the first pass for the second
   const __m256d source = _mm256_setr_pd(source_centre[0], source_centre[1], source_centre[2], -1.0);
-  const __m256d target = _mm256_setr_pd(target_centre[0], target_centre[1], target_centre[2], 0.0);
   for (std::ptrdiff_t begin = 0; begin < count; begin += kBlock) {
     const std::ptrdiff_t end = std::min(count, begin + kBlock);
     addMomentsBlock<0>(x, normals, weights, begin, end, count, source, block, moments);
     addMomentsBlock<3>(x, normals, weights, begin, end, count, source, block, moments);
-    addOffsetsBlock(x, y, normals, weights, begin, end, count, source, target, offsets,
+    addOffsetsBlock(x, y, normals, weights, begin, end, count, target_centre, block, offsets,
                     offset_square);
   }
   addRegisters(moments, offsets, offset_square, sums);
