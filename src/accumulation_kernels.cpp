@@ -166,8 +166,8 @@ __attribute__((target("avx2,fma"))) inline void addRegisters(const __m256d (&mom
 // stored at every term). Their 21 registers and the products' would not fit in 16, so each block
 // is passed over three times, in L1 after the first: the moments for c0 c0, c0 c1, c0 c2 (keeping
 // the block's products p(x)), then for the other three from the kept products, then the offsets
-// and offset_square (which prefetches the next block). On an AMD EPYC (Zen 1) the full loads and
-// the kept products give 42 M/s against 20 M/s with masked loads and products formed twice.
+// and offset_square (which prefetches the next block). On an AMD EPYC (Zen 1) this runs at about
+// twice the speed of masked loads with the products formed in every pass.
 __attribute__((target("avx2,fma"))) void addPlanesAvx2(Columns3 x, Columns3 y, Columns3 normals,
                                                        const double* weights, std::ptrdiff_t count,
                                                        const double* source_centre,
