@@ -113,7 +113,17 @@ struct Iterates {
     schur_reciprocal_diagonal.resize(m);
   }
 
+  // The tables of the A_k's terms; kept when A is the last solve's (the registration solves
+  // its relaxation's constraints again and again, and comparing them takes a fifth of the time).
   void setConstraints(const std::vector<SparseSymmetricMatrix>& A) {
+    if (sameConstraints(A)) return;
+    constraints_n = n_;
+    constraint_entries.clear();
+    constraint_sizes.clear();
+    for (const SparseSymmetricMatrix& A_k : A) {
+      constraint_sizes.push_back(A_k.entries.size());
+      constraint_entries.insert(constraint_entries.end(), A_k.entries.begin(), A_k.entries.end());
+    }
     std::size_t count = 0;
     for (const SparseSymmetricMatrix& A_k : A) count += 2 * A_k.entries.size();
     terms.resize(count);
@@ -142,6 +152,23 @@ struct Iterates {
         padded_transposed[slot++] = e.transposed;
       }
     }
+  }
+
+  bool sameConstraints(const std::vector<SparseSymmetricMatrix>& A) const {
+    if (constraints_n != n_ || A.size() != constraint_sizes.size()) return false;
+    const SparseSymmetricMatrix::Entry* cached = constraint_entries.data();
+    for (std::size_t k = 0; k < A.size(); ++k) {
+      if (A[k].entries.size() != constraint_sizes[k]) return false;
+      for (const SparseSymmetricMatrix::Entry& e : A[k].entries) {
+        // The same value and sign: a cached table must give the same arithmetic (-0.0 == 0.0).
+        if (e.row != cached->row || e.col != cached->col || !(e.value == cached->value) ||
+            std::signbit(e.value) != std::signbit(cached->value)) {
+          return false;
+        }
+        ++cached;
+      }
+    }
+    return true;
   }
 
   // The nonzeros of A_k, both triangles.
@@ -783,7 +810,11 @@ struct Iterates {
 
   int n_ = -1;
   int m_ = -1;
-  bool use_avx2 = false;          // SdpKernels::kFastest on a CPU with AVX2 and FMA
+  bool use_avx2 = false;  // SdpKernels::kFastest on a CPU with AVX2 and FMA
+  // The constraints the tables were built from, for sameConstraints (constraints_n = -1: none).
+  int constraints_n = -1;
+  std::vector<SparseSymmetricMatrix::Entry> constraint_entries;
+  std::vector<std::size_t> constraint_sizes;
   std::vector<FullEntry> terms;   // both triangles of every A_k, A_0's first
   std::vector<int> term_offsets;  // A_k's in terms[term_offsets[k], term_offsets[k + 1])
   // The same terms, padded_count to each A_k (A_k's from k * padded_count), padded with zero
@@ -824,25 +855,25 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
   const double norm_C = C.norm();
   const double sqrt_n = std::sqrt(static_cast<double>(n));
 
-  // Infeasible start X = xi I, S = eta I, y = 0, scaled to the data (as in SDPT3).
-  double xi = 1.0;
-  double eta = 1.0 + norm_C;
-  for (int k = 0; k < m; ++k) {
-    double norm_A = 0.0;
-    for (const auto& e : w.full(k)) norm_A += e.value * e.value;
-    norm_A = std::sqrt(norm_A);
-    xi = std::max(xi, sqrt_n * (1.0 + std::abs(b(k))) / (1.0 + norm_A));
-    eta = std::max(eta, 1.0 + norm_A);
-  }
-  eta /= sqrt_n;
   bool factors_current = false;  // L_X and L_S hold the factors of X and S
+  // The solver's own start, an infeasible X = xi I, S = eta I, y = 0 scaled to the data (as in
+  // SDPT3).
   auto ownStart = [&] {
+    double xi = 1.0;
+    double eta = 1.0 + norm_C;
+    for (int k = 0; k < m; ++k) {
+      double norm_A = 0.0;
+      for (const auto& e : w.full(k)) norm_A += e.value * e.value;
+      norm_A = std::sqrt(norm_A);
+      xi = std::max(xi, sqrt_n * (1.0 + std::abs(b(k))) / (1.0 + norm_A));
+      eta = std::max(eta, 1.0 + norm_A);
+    }
+    eta /= sqrt_n;
     w.X = xi * Matrix::Identity(n, n);
     w.S = eta * Matrix::Identity(n, n);
     w.y.setZero();
     factors_current = false;
   };
-  ownStart();
   bool given_start = false;  // the iterates come from problem.start_X and start_y
   if (problem.start_X.rows() == n && problem.start_X.cols() == n && problem.start_y.size() == m &&
       problem.start_X.allFinite() && problem.start_y.allFinite() &&
@@ -857,6 +888,7 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
       given_start = true;
     }
   }
+  if (!given_start) ownStart();
 
   SdpSolution solution;
   double previous_alpha_p = 1.0;

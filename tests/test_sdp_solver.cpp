@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <initializer_list>
 #include <sstream>
 #include <string>
 
@@ -227,6 +228,28 @@ TEST(SdpSolver, ReusedSolverGivesIdenticalAnswers) {
   const SdpSolution again = solver.solve(maxCut(5, cycle(5)));
   EXPECT_EQ(first.primal_objective, again.primal_objective);
   EXPECT_EQ(first.iterations, again.iterations);
+}
+
+// The solver keeps its tables of the constraints while they stay the same; constraints that
+// change alone (the same sizes and counts of terms, other positions or signs) must be seen.
+TEST(SdpSolver, ReusedSolverSeesChangedConstraintsOfTheSameShape) {
+  const SdpProblem cycle_theta = lovaszTheta(5, cycle(5));
+  // A triangle with a path from it: a perfect graph with independence number 2, so theta is 2.
+  const SdpProblem other_theta = lovaszTheta(5, {{0, 1}, {1, 2}, {2, 3}, {3, 4}, {0, 2}});
+  SdpProblem negated = other_theta;
+  negated.A[1].entries[0].value = -1.0;  // -X_01 = 0: the same feasible set
+  SdpSolver reused;
+  for (const SdpProblem* problem : std::initializer_list<const SdpProblem*>{
+           &cycle_theta, &other_theta, &negated, &cycle_theta}) {
+    const SdpSolution expected = SdpSolver().solve(*problem);
+    const SdpSolution solution = reused.solve(*problem);
+    ASSERT_EQ(solution.status, SdpStatus::kOptimal);
+    EXPECT_EQ(solution.primal_objective, expected.primal_objective);
+    EXPECT_EQ(solution.iterations, expected.iterations);
+  }
+  EXPECT_NEAR(reused.solve(other_theta).primal_objective, -2.0, 1e-8);
+  EXPECT_NEAR(reused.solve(negated).primal_objective, -2.0, 1e-8);
+  EXPECT_NEAR(reused.solve(cycle_theta).primal_objective, -std::sqrt(5.0), 1e-8);
 }
 
 TEST(SdpSolver, StartsFromAValidStartAndIgnoresAnInvalidOne) {
