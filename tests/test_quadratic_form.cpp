@@ -187,7 +187,14 @@ void expectKernelGivesTheDefinedSums(Kernel kernel) {
     EXPECT_NEAR(unit.offset_square, unit_expected.offset_square,
                 1e-13 * unit_expected.offset_square)
         << count;
-    EXPECT_NEAR(unit.moments[59], unit_expected.moments[59], 1e-13 * unit_expected.moments[59])
+    const Eigen::Map<const Eigen::VectorXd> unit_moments(unit.moments, 60),
+        unit_expected_moments(unit_expected.moments, 60), unit_offsets(unit.offsets, 12),
+        unit_expected_offsets(unit_expected.offsets, 12);
+    EXPECT_LE((unit_moments - unit_expected_moments).cwiseAbs().maxCoeff(),
+              1e-13 * unit_expected_moments.cwiseAbs().maxCoeff())
+        << count;
+    EXPECT_LE((unit_offsets - unit_expected_offsets).cwiseAbs().maxCoeff(),
+              1e-13 * unit_expected_offsets.cwiseAbs().maxCoeff())
         << count;
   }
 }
