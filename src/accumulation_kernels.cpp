@@ -122,6 +122,7 @@ __attribute__((target("avx2,fma"))) inline void addOffsetsBlock(
     __m256d (&offsets)[3], double& offset_square) {
   __m256d offset0 = offsets[0], offset1 = offsets[1], offset2 = offsets[2];
   double square = offset_square;
+  const double t0 = target_centre[0], t1 = target_centre[1], t2 = target_centre[2];
   for (std::ptrdiff_t i = begin; i < end; ++i) {
     if (i + kBlock < count) {  // the next block's columns, one block ahead
       _mm_prefetch(reinterpret_cast<const char*>(x.address(i + kBlock)), _MM_HINT_T0);
@@ -131,9 +132,8 @@ __attribute__((target("avx2,fma"))) inline void addOffsetsBlock(
     const double* c = normals.address(i);
     // In scalars: about 8% of the kernel faster on Zen 1 than a 256-bit product and its sum.
     const double* target_point = y.address(i);
-    const double distance = c[0] * (target_point[0] - target_centre[0]) +
-                            c[1] * (target_point[1] - target_centre[1]) +
-                            c[2] * (target_point[2] - target_centre[2]);
+    const double distance = c[0] * (target_point[0] - t0) + c[1] * (target_point[1] - t1) +
+                            c[2] * (target_point[2] - t2);
     const __m256d offset = _mm256_mul_pd(_mm256_set1_pd(distance), block[i - begin].weighted);
     offset0 = _mm256_fmadd_pd(offset, _mm256_broadcast_sd(c), offset0);
     offset1 = _mm256_fmadd_pd(offset, _mm256_broadcast_sd(c + 1), offset1);
