@@ -12,7 +12,7 @@ namespace certreg::accumulation_kernels {
 
 namespace {
 
-constexpr std::ptrdiff_t kBlock = 128;  // columns a block: 9 KB and its products 12 KB, within L1
+constexpr std::ptrdiff_t kBlock = 128;  // columns a block: 9 KB and its products 16 KB, in L1
 
 // Column i of `count` in lanes 0 to 2 and 0 in lane 3, read without the memory past the last
 // column: a full load and a blend below it (lane 3 is then the next column's first entry), a

@@ -113,8 +113,8 @@ struct Iterates {
     schur_reciprocal_diagonal.resize(m);
   }
 
-  // The tables of the A_k's terms; kept when A is the last solve's (the registration solves
-  // its relaxation's constraints again and again, and comparing them takes a fifth of the time).
+  // The tables of the A_k's terms; kept when A is the last solve's (the registration solves its
+  // relaxation's constraints again and again, and comparing them costs less than building).
   void setConstraints(const std::vector<SparseSymmetricMatrix>& A) {
     if (sameConstraints(A)) return;
     constraints_n = n_;
