@@ -145,6 +145,21 @@ accumulation_kernels::PlaneSums definedPlaneSums(const Eigen::Matrix3Xd& x,
 
 // Each SIMD kernel, on every count up to 9 and a long batch, contiguous and strided: the sums
 // of the definition to rounding, relative to the largest of each group.
+// Every sum of a kernel's to 1e-13 of the largest of its kind in the definition's.
+void expectSumsNear(const accumulation_kernels::PlaneSums& sums,
+                    const accumulation_kernels::PlaneSums& expected, Eigen::Index count) {
+  const Eigen::Map<const Eigen::VectorXd> moments(sums.moments, 60),
+      expected_moments(expected.moments, 60), offsets(sums.offsets, 12),
+      expected_offsets(expected.offsets, 12);
+  EXPECT_LE((moments - expected_moments).cwiseAbs().maxCoeff(),
+            1e-13 * expected_moments.cwiseAbs().maxCoeff())
+      << count;
+  EXPECT_LE((offsets - expected_offsets).cwiseAbs().maxCoeff(),
+            1e-13 * expected_offsets.cwiseAbs().maxCoeff())
+      << count;
+  EXPECT_NEAR(sums.offset_square, expected.offset_square, 1e-13 * expected.offset_square) << count;
+}
+
 template <typename Kernel>
 void expectKernelGivesTheDefinedSums(Kernel kernel) {
   std::mt19937_64 rng(47);
@@ -168,34 +183,13 @@ void expectKernelGivesTheDefinedSums(Kernel kernel) {
     accumulation_kernels::PlaneSums sums;
     kernel(strided_x, ys, ns, weights.data(), count, source_centre.data(), target_centre.data(),
            sums);
-    const Eigen::Map<const Eigen::VectorXd> moments(sums.moments, 60),
-        expected_moments(expected.moments, 60), offsets(sums.offsets, 12),
-        expected_offsets(expected.offsets, 12);
-    EXPECT_LE((moments - expected_moments).cwiseAbs().maxCoeff(),
-              1e-13 * expected_moments.cwiseAbs().maxCoeff())
-        << count;
-    EXPECT_LE((offsets - expected_offsets).cwiseAbs().maxCoeff(),
-              1e-13 * expected_offsets.cwiseAbs().maxCoeff())
-        << count;
-    EXPECT_NEAR(sums.offset_square, expected.offset_square, 1e-13 * expected.offset_square)
-        << count;
+    expectSumsNear(sums, expected, count);
     // Weight 1 where weights is null.
     const accumulation_kernels::PlaneSums unit_expected =
         definedPlaneSums(x, y, normals, Eigen::VectorXd::Ones(count), source_centre, target_centre);
     accumulation_kernels::PlaneSums unit;
     kernel(strided_x, ys, ns, nullptr, count, source_centre.data(), target_centre.data(), unit);
-    EXPECT_NEAR(unit.offset_square, unit_expected.offset_square,
-                1e-13 * unit_expected.offset_square)
-        << count;
-    const Eigen::Map<const Eigen::VectorXd> unit_moments(unit.moments, 60),
-        unit_expected_moments(unit_expected.moments, 60), unit_offsets(unit.offsets, 12),
-        unit_expected_offsets(unit_expected.offsets, 12);
-    EXPECT_LE((unit_moments - unit_expected_moments).cwiseAbs().maxCoeff(),
-              1e-13 * unit_expected_moments.cwiseAbs().maxCoeff())
-        << count;
-    EXPECT_LE((unit_offsets - unit_expected_offsets).cwiseAbs().maxCoeff(),
-              1e-13 * unit_expected_offsets.cwiseAbs().maxCoeff())
-        << count;
+    expectSumsNear(unit, unit_expected, count);
   }
 }
 
