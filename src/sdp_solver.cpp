@@ -113,6 +113,15 @@ struct Iterates {
     schur_reciprocal_diagonal.resize(m);
   }
 
+  // The elements (i, j), i >= j, that some A_k has: offsets `index` of (i, j) and `mirror` of
+  // (j, i), and their terms' k and value in adjoint_constraints, adjoint_values[first, last).
+  struct AdjointElement {
+    int index;
+    int mirror;
+    int first;
+    int last;
+  };
+
   // The tables of the A_k's terms; kept when A is the last solve's (the registration solves its
   // relaxation's constraints again and again, and comparing them costs less than building).
   void setConstraints(const std::vector<SparseSymmetricMatrix>& A) {
@@ -137,6 +146,24 @@ struct Iterates {
       }
     }
     term_offsets[A.size()] = static_cast<int>(next - terms.data());
+    // The adjoint's terms by element of the lower triangle, in the order of `terms`.
+    adjoint_elements.clear();
+    adjoint_constraints.clear();
+    adjoint_values.clear();
+    for (int j = 0; j < n_; ++j) {
+      for (int i = j; i < n_; ++i) {
+        const int first = static_cast<int>(adjoint_values.size());
+        for (std::size_t k = 0; k < A.size(); ++k) {
+          for (const FullEntry& e : full(static_cast<int>(k))) {
+            if (e.row != i || e.col != j) continue;
+            adjoint_constraints.push_back(static_cast<int>(k));
+            adjoint_values.push_back(e.value);
+          }
+        }
+        const int last = static_cast<int>(adjoint_values.size());
+        if (last > first) adjoint_elements.push_back({j * n_ + i, i * n_ + j, first, last});
+      }
+    }
     // Every A_k's terms padded with zeros to the same even count, when that is small.
     int most = 0;
     for (std::size_t k = 0; k < A.size(); ++k) {
@@ -211,6 +238,8 @@ struct Iterates {
 
   // out_k = <A_k, M> = trace(A_k M), for any square M.
   void applyA(const Matrix& M, Eigen::VectorXd& out) const {
+    const bool padded = withPaddedCount([&](auto count) { applyPadded<count>(M, out); });
+    if (padded) return;
     for (int k = 0; k < m_; ++k) {
       double sum = 0.0;
       for (const FullEntry& e : full(k)) sum += e.value * M.data()[e.transposed];
@@ -218,18 +247,74 @@ struct Iterates {
     }
   }
 
+  // applyA over kCount padded terms each, in one chain as term by term: a padding term adds
+  // 0 * M(0, 0), which leaves a sum from 0.0 unchanged for a finite M (such a sum is never -0).
+  template <int kCount>
+  void applyPadded(const Matrix& M, Eigen::VectorXd& out) const {
+    const double* m = M.data();
+    for (int k = 0; k < m_; ++k) {
+      const std::size_t first = static_cast<std::size_t>(k) * kCount;
+      const double* value = padded_values.data() + first;
+      const int* transposed = padded_transposed.data() + first;
+      double sum = 0.0;
+      for (int q = 0; q < kCount; ++q) sum += value[q] * m[transposed[q]];
+      out(k) = sum;
+    }
+  }
+
+  // Calls f(std::integral_constant<int, padded_count>) and is true when the terms are padded
+  // (padded_count > 0), for the kernels unrolled to each count.
+  template <class F>
+  bool withPaddedCount(F f) const {
+    switch (padded_count) {
+      case 2:
+        f(std::integral_constant<int, 2>{});
+        return true;
+      case 4:
+        f(std::integral_constant<int, 4>{});
+        return true;
+      case 6:
+        f(std::integral_constant<int, 6>{});
+        return true;
+      case 8:
+        f(std::integral_constant<int, 8>{});
+        return true;
+      default:
+        return false;
+    }
+  }
+
   // Y = sum_k v_k A_k.
   void applyAdjoint(const Eigen::VectorXd& v, Matrix& Y) const {
     Y.setZero();
-    for (int k = 0; k < m_; ++k) {
-      for (const FullEntry& e : full(k)) Y(e.row, e.col) += v(k) * e.value;
+    for (const AdjointElement& element : adjoint_elements) {
+      const double sum = adjointSum(element, v);
+      Y.data()[element.index] = sum;
+      Y.data()[element.mirror] = sum;
     }
   }
 
   // Z = C - sum_k v_k A_k, the dual matrix of multipliers v.
   void formDual(const Matrix& C, const Eigen::VectorXd& v, Matrix& Z) const {
-    applyAdjoint(v, Z);
-    Z = C - Z;
+    Z = C;
+    for (const AdjointElement& element : adjoint_elements) {
+      const double sum = adjointSum(element, v);
+      Z.data()[element.index] = C.data()[element.index] - sum;
+      Z.data()[element.mirror] = C.data()[element.mirror] - sum;
+    }
+  }
+
+  // (sum_k v_k A_k)(i, j) for an element (i, j) of the lower triangle, over its terms in the
+  // order of `terms`: each element's sum is a short chain of its own, where adding term by
+  // term into Y waited on the store of the previous term to the same element. (i, j) and (j, i)
+  // have the same terms in the same order, so one sum serves both.
+  double adjointSum(const AdjointElement& element, const Eigen::VectorXd& v) const {
+    double sum = 0.0;
+    for (int q = element.first; q < element.last; ++q) {
+      sum += v(adjoint_constraints[static_cast<std::size_t>(q)]) *
+             adjoint_values[static_cast<std::size_t>(q)];
+    }
+    return sum;
   }
 
   // H_kl = trace(A_k X A_l S^-1) = <A_k, B_l> with B_l = X A_l S^-1. H is symmetric: only
@@ -237,26 +322,12 @@ struct Iterates {
   void formSchurComplement() {
     for (int l = 0; l < m_; ++l) {
       formSandwich(l);
-      switch (padded_count) {
-        case 2:
-          gatherPadded<2>(l);
-          break;
-        case 4:
-          gatherPadded<4>(l);
-          break;
-        case 6:
-          gatherPadded<6>(l);
-          break;
-        case 8:
-          gatherPadded<8>(l);
-          break;
-        default:
-          for (int k = l; k < m_; ++k) {
-            double sum = 0.0;
-            for (const FullEntry& a : full(k)) sum += a.value * B.data()[a.transposed];
-            schur(k, l) = sum;
-            schur(l, k) = sum;
-          }
+      if (withPaddedCount([&](auto count) { gatherPadded<count>(l); })) continue;
+      for (int k = l; k < m_; ++k) {
+        double sum = 0.0;
+        for (const FullEntry& a : full(k)) sum += a.value * B.data()[a.transposed];
+        schur(k, l) = sum;
+        schur(l, k) = sum;
       }
     }
   }
@@ -817,6 +888,9 @@ struct Iterates {
   std::vector<std::size_t> constraint_sizes;
   std::vector<FullEntry> terms;   // both triangles of every A_k, A_0's first
   std::vector<int> term_offsets;  // A_k's in terms[term_offsets[k], term_offsets[k + 1])
+  std::vector<AdjointElement> adjoint_elements;
+  std::vector<int> adjoint_constraints;
+  std::vector<double> adjoint_values;
   // The same terms, padded_count to each A_k (A_k's from k * padded_count), padded with zero
   // values at offset 0; padded_count is 0 when some A_k has more than kMostPaddedTerms.
   static constexpr int kMostPaddedTerms = 8;
