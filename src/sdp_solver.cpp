@@ -113,8 +113,16 @@ struct Iterates {
     schur_reciprocal_diagonal.resize(m);
   }
 
-  // The elements (i, j), i >= j, that some A_k has: offsets `index` of (i, j) and `mirror` of
-  // (j, i), and their terms' k and value in adjoint_constraints, adjoint_values[first, last).
+  // An element (i, j), i >= j, of the adjoint that one A_k alone has: offsets `index` of (i, j)
+  // and `mirror` of (j, i), that k and its value there.
+  struct AdjointTerm {
+    int index;
+    int mirror;
+    int constraint;
+    double value;
+  };
+  // An element that several A_k have: their k and values in adjoint_constraints,
+  // adjoint_values[first, last).
   struct AdjointElement {
     int index;
     int mirror;
@@ -147,11 +155,15 @@ struct Iterates {
     }
     term_offsets[A.size()] = static_cast<int>(next - terms.data());
     // The adjoint's terms by element of the lower triangle, in the order of `terms`.
+    adjoint_terms.clear();
     adjoint_elements.clear();
     adjoint_constraints.clear();
     adjoint_values.clear();
+    adjoint_uncovered.clear();
     for (int j = 0; j < n_; ++j) {
       for (int i = j; i < n_; ++i) {
+        const int index = j * n_ + i;
+        const int mirror = i * n_ + j;
         const int first = static_cast<int>(adjoint_values.size());
         for (std::size_t k = 0; k < A.size(); ++k) {
           for (const FullEntry& e : full(static_cast<int>(k))) {
@@ -161,9 +173,25 @@ struct Iterates {
           }
         }
         const int last = static_cast<int>(adjoint_values.size());
-        if (last > first) adjoint_elements.push_back({j * n_ + i, i * n_ + j, first, last});
+        if (last == first) {
+          adjoint_uncovered.push_back(index);
+          if (mirror != index) adjoint_uncovered.push_back(mirror);
+        } else if (last == first + 1) {
+          adjoint_terms.push_back(
+              {index, mirror, adjoint_constraints.back(), adjoint_values.back()});
+          adjoint_constraints.pop_back();
+          adjoint_values.pop_back();
+        } else {
+          adjoint_elements.push_back({index, mirror, first, last});
+        }
       }
     }
+    // By their count of terms, so that the loop over an element's terms runs the same count
+    // many times in a row, which the branch predictor follows.
+    std::stable_sort(adjoint_elements.begin(), adjoint_elements.end(),
+                     [](const AdjointElement& a, const AdjointElement& b) {
+                       return a.last - a.first < b.last - b.first;
+                     });
     // Every A_k's terms padded with zeros to the same even count, when that is small.
     int most = 0;
     for (std::size_t k = 0; k < A.size(); ++k) {
@@ -172,11 +200,15 @@ struct Iterates {
     padded_count = most <= kMostPaddedTerms ? (most + 1) / 2 * 2 : 0;
     padded_values.assign(A.size() * static_cast<std::size_t>(padded_count), 0.0);
     padded_transposed.assign(padded_values.size(), 0);
+    padded_rows.assign(padded_values.size(), 0);
+    padded_cols.assign(padded_values.size(), 0);
     for (std::size_t k = 0; k < A.size() && padded_count > 0; ++k) {
       std::size_t slot = k * static_cast<std::size_t>(padded_count);
       for (const FullEntry& e : full(static_cast<int>(k))) {
         padded_values[slot] = e.value;
-        padded_transposed[slot++] = e.transposed;
+        padded_transposed[slot] = e.transposed;
+        padded_rows[slot] = e.row;
+        padded_cols[slot++] = e.col;
       }
     }
   }
@@ -286,35 +318,39 @@ struct Iterates {
 
   // Y = sum_k v_k A_k.
   void applyAdjoint(const Eigen::VectorXd& v, Matrix& Y) const {
-    Y.setZero();
-    for (const AdjointElement& element : adjoint_elements) {
-      const double sum = adjointSum(element, v);
-      Y.data()[element.index] = sum;
-      Y.data()[element.mirror] = sum;
-    }
+    for (const int index : adjoint_uncovered) Y.data()[index] = 0.0;
+    forEachAdjointElement(v, [&](int index, int mirror, double sum) {
+      Y.data()[index] = sum;
+      Y.data()[mirror] = sum;
+    });
   }
 
   // Z = C - sum_k v_k A_k, the dual matrix of multipliers v.
   void formDual(const Matrix& C, const Eigen::VectorXd& v, Matrix& Z) const {
-    Z = C;
-    for (const AdjointElement& element : adjoint_elements) {
-      const double sum = adjointSum(element, v);
-      Z.data()[element.index] = C.data()[element.index] - sum;
-      Z.data()[element.mirror] = C.data()[element.mirror] - sum;
-    }
+    for (const int index : adjoint_uncovered) Z.data()[index] = C.data()[index];
+    forEachAdjointElement(v, [&](int index, int mirror, double sum) {
+      Z.data()[index] = C.data()[index] - sum;
+      Z.data()[mirror] = C.data()[mirror] - sum;
+    });
   }
 
-  // (sum_k v_k A_k)(i, j) for an element (i, j) of the lower triangle, over its terms in the
-  // order of `terms`: each element's sum is a short chain of its own, where adding term by
-  // term into Y waited on the store of the previous term to the same element. (i, j) and (j, i)
-  // have the same terms in the same order, so one sum serves both.
-  double adjointSum(const AdjointElement& element, const Eigen::VectorXd& v) const {
-    double sum = 0.0;
-    for (int q = element.first; q < element.last; ++q) {
-      sum += v(adjoint_constraints[static_cast<std::size_t>(q)]) *
-             adjoint_values[static_cast<std::size_t>(q)];
+  // store(index, mirror, (sum_k v_k A_k)(i, j)) for each element (i, j), i >= j, that some A_k
+  // has, summed from 0.0 over its terms in the order of `terms` (as adding term by term into a
+  // zeroed Y, without waiting on the store of a previous term to the same element). (i, j) and
+  // (j, i) have the same terms in the same order, so one sum serves both.
+  template <class Store>
+  void forEachAdjointElement(const Eigen::VectorXd& v, Store store) const {
+    for (const AdjointTerm& term : adjoint_terms) {
+      store(term.index, term.mirror, 0.0 + v(term.constraint) * term.value);  // never -0
     }
-    return sum;
+    for (const AdjointElement& element : adjoint_elements) {
+      double sum = 0.0;
+      for (int q = element.first; q < element.last; ++q) {
+        sum += v(adjoint_constraints[static_cast<std::size_t>(q)]) *
+               adjoint_values[static_cast<std::size_t>(q)];
+      }
+      store(element.index, element.mirror, sum);
+    }
   }
 
   // H_kl = trace(A_k X A_l S^-1) = <A_k, B_l> with B_l = X A_l S^-1. H is symmetric: only
@@ -664,11 +700,7 @@ struct Iterates {
     for (int step = 0;; ++step) {
       formDual(C, p.y, p.Z);
       p.Zv.noalias() = p.Z * p.v;
-      p.W.setZero();
-      for (int k = 0; k < m_; ++k) {
-        for (const FullEntry& e : full(k)) p.W(e.row, k) += e.value * p.v(e.col);
-        p.F(k) = p.W.col(k).dot(p.v) - b(k);  // v^T A_k v - b_k
-      }
+      formConstraintGradients(b);
       p.work.noalias() = C * p.v;
       const double primal_objective = p.v.dot(p.work);
       const double dual_objective = b.dot(p.y);
@@ -808,6 +840,33 @@ struct Iterates {
     }
   }
 
+  // W = [A_1 v ... A_m v] and F_k = v^T A_k v - b_k at the polish's v.
+  void formConstraintGradients(const Eigen::VectorXd& b) {
+    RankOnePolish& p = polish;
+    p.W.setZero();
+    const bool padded = withPaddedCount([&](auto count) { addConstraintGradients<count>(); });
+    for (int k = 0; k < m_; ++k) {
+      if (!padded) {
+        for (const FullEntry& e : full(k)) p.W(e.row, k) += e.value * p.v(e.col);
+      }
+      p.F(k) = p.W.col(k).dot(p.v) - b(k);  // v^T A_k v - b_k
+    }
+  }
+
+  // W's columns over kCount padded terms each, in the order of the terms: a padding term adds
+  // 0 * v_0 to W(0, k), which leaves it unchanged for a finite v (a sum from 0.0 is never -0).
+  template <int kCount>
+  void addConstraintGradients() {
+    RankOnePolish& p = polish;
+    for (int k = 0; k < m_; ++k) {
+      const std::size_t first = static_cast<std::size_t>(k) * kCount;
+      double* gradient = p.W.col(k).data();
+      for (std::size_t q = first; q < first + kCount; ++q) {
+        gradient[padded_rows[q]] += padded_values[q] * p.v(padded_cols[q]);
+      }
+    }
+  }
+
   // One step of the polish's Newton iteration at (p.v, p.y), with p.Z, p.W and p.F formed
   // there. G's pivoted Cholesky factorisation (factorPivoted) gives its rank and, where only
   // W^T x matters (x solves G x = g up to ker G = ker W^T = T), x zero off the pivots P
@@ -888,15 +947,19 @@ struct Iterates {
   std::vector<std::size_t> constraint_sizes;
   std::vector<FullEntry> terms;   // both triangles of every A_k, A_0's first
   std::vector<int> term_offsets;  // A_k's in terms[term_offsets[k], term_offsets[k + 1])
+  std::vector<AdjointTerm> adjoint_terms;
   std::vector<AdjointElement> adjoint_elements;
   std::vector<int> adjoint_constraints;
   std::vector<double> adjoint_values;
+  std::vector<int> adjoint_uncovered;  // offsets of the elements no A_k has
   // The same terms, padded_count to each A_k (A_k's from k * padded_count), padded with zero
   // values at offset 0; padded_count is 0 when some A_k has more than kMostPaddedTerms.
   static constexpr int kMostPaddedTerms = 8;
   int padded_count = 0;
   std::vector<double> padded_values;
   std::vector<int> padded_transposed;
+  std::vector<int> padded_rows;  // and each term's row and column
+  std::vector<int> padded_cols;
   Matrix X, S, S_inv, U_X, U_S, Rd, G, K, B, dX, dS, dX_aff, dS_aff, T1, T2, reduced, best_X,
       best_S;
   Eigen::VectorXd y, dy, rp, base, A_S_inv, rhs, Av, refinement, best_y;
