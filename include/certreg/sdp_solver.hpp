@@ -60,18 +60,18 @@ struct SdpSettings {
   int start_stall_iterations = 3;
   double infeasibility_ratio = 1e8;  // ray detection threshold for infeasibility
   SdpKernels kernels = SdpKernels::kFastest;
-  // Rank-one polish: once the relative gap and infeasibilities are all within polish_start and
-  // the predictor's full step X + dX_aff is about rank one, Newton's method from there (and
-  // y + dy_aff) on the optimality conditions at rank one, X = v v^T: A(v v^T) = b and
-  // (C - A^T y) v = 0. Its point is taken only when it meets the tolerances with
-  // S = C - A^T y + tau I proved PSD by a Cholesky factorisation, tau = feasibility_tolerance
-  // (1 + ||C||) / (2 sqrt(n)) (a dual infeasibility of half the tolerance); otherwise the
-  // interior-point iterations go on from where they were, and it is tried again once the merit
-  // (the largest of the three) has halved since the last attempt, or fallen by 1e4 when
-  // that attempt ended at a rank-one point whose C - A^T y is not PSD (not optimal). The
-  // multipliers of a rank-one point are not unique when the constraints are redundant there (as
-  // in the strengthened relaxation), and Newton's least-norm steps can end at ones with C - A^T y
-  // indefinite beside PSD ones: then the interior-point iterate's y is projected onto the
+  // Rank-one polish: Newton's method on the optimality conditions at rank one, X = v v^T:
+  // A(v v^T) = b and (C - A^T y) v = 0, from the full step of an iteration's direction when its
+  // X is about rank one: the predictor's X + dX_aff, y + dy_aff once the relative gap and
+  // infeasibilities are all within polish_start, the corrector's X + dX, y + dy before. Its point
+  // is taken only when it meets the tolerances with S = C - A^T y + tau I proved PSD by a Cholesky
+  // factorisation, tau = feasibility_tolerance (1 + ||C||) / (2 sqrt(n)) (a dual infeasibility of
+  // half the tolerance); otherwise the interior-point iterations go on from where they were, and it
+  // is tried again once the merit (the largest of the three) has halved since the last attempt, or
+  // fallen by 1e4 when that attempt ended at a rank-one point whose C - A^T y is not PSD (not
+  // optimal). The multipliers of a rank-one point are not unique when the constraints are redundant
+  // there (as in the strengthened relaxation), and Newton's least-norm steps can end at ones with C
+  // - A^T y indefinite beside PSD ones: then the interior-point iterate's y is projected onto the
   // multipliers of the polished point in the metric of the iteration's Schur complement, and that
   // point is taken when the projection passes the same tests.
   bool rank_one_polish = true;
