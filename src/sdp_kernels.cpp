@@ -148,6 +148,87 @@ __attribute__((target("avx2,fma"))) inline void subtractScaled(const double* x, 
 
 }  // namespace
 
+namespace {
+
+__attribute__((target("avx2,fma"))) inline __m128d load(const Pair& pair) {
+  return _mm_loadu_pd(pair.data());
+}
+__attribute__((target("avx2,fma"))) inline void store(__m128d value, Pair& pair) {
+  _mm_storeu_pd(pair.data(), value);
+}
+
+// tridiagonalizePairsAvx2 for n = kN > 0 (every loop bound a constant once the outer loop is
+// unrolled) or any n (kN = 0).
+template <int kN>
+__attribute__((target("avx2,fma"))) inline void tridiagonalizePairs(Pair* a, Pair* v, Pair* w,
+                                                                    int size, Pair* diagonal,
+                                                                    Pair* off_diagonal) {
+  const int n = kN > 0 ? kN : size;
+  const __m128d zero = _mm_setzero_pd();
+#pragma GCC unroll 8
+  for (int k = 0; k + 2 < n; ++k) {
+    const Pair* x = a + k * n;  // column k: x = A(k+1:n, k)
+    __m128d sigma = zero;       // |x|^2
+    for (int i = k + 1; i < n; ++i) sigma = _mm_fmadd_pd(load(x[i]), load(x[i]), sigma);
+    const __m128d x0 = load(x[k + 1]);
+    const __m128d root = _mm_sqrt_pd(sigma);
+    const __m128d alpha = _mm_blendv_pd(root, _mm_sub_pd(zero, root), _mm_cmpgt_pd(x0, zero));
+    const __m128d no_reflection = _mm_cmpeq_pd(sigma, zero);  // then beta = 0: w = 0
+    const __m128d beta = _mm_blendv_pd(
+        _mm_div_pd(_mm_set1_pd(1.0), _mm_fnmadd_pd(x0, alpha, sigma)), zero, no_reflection);
+    for (int i = k + 1; i < n; ++i) {
+      v[i] = x[i];
+      store(zero, w[i]);
+    }
+    store(_mm_sub_pd(load(v[k + 1]), alpha), v[k + 1]);
+    for (int j = k + 1; j < n; ++j) {  // w = A v, over the lower triangle
+      const Pair* column = a + j * n;
+      const __m128d v_j = load(v[j]);
+      __m128d sum = _mm_mul_pd(load(column[j]), v_j);
+      for (int i = j + 1; i < n; ++i) {
+        const __m128d element = load(column[i]);
+        store(_mm_fmadd_pd(element, v_j, load(w[i])), w[i]);
+        sum = _mm_fmadd_pd(element, load(v[i]), sum);
+      }
+      store(_mm_add_pd(load(w[j]), sum), w[j]);
+    }
+    __m128d pv = zero;
+    for (int i = k + 1; i < n; ++i) {
+      const __m128d scaled = _mm_mul_pd(load(w[i]), beta);
+      store(scaled, w[i]);
+      pv = _mm_fmadd_pd(scaled, load(v[i]), pv);
+    }
+    const __m128d half_beta_pv = _mm_mul_pd(_mm_mul_pd(_mm_set1_pd(0.5), beta), pv);
+    for (int i = k + 1; i < n; ++i) {
+      store(_mm_fnmadd_pd(half_beta_pv, load(v[i]), load(w[i])), w[i]);
+    }
+    for (int j = k + 1; j < n; ++j) {  // A -= v w^T + w v^T
+      Pair* column = a + j * n;
+      const __m128d v_j = load(v[j]);
+      const __m128d w_j = load(w[j]);
+      for (int i = j; i < n; ++i) {
+        const __m128d update = _mm_fmadd_pd(load(w[i]), v_j, _mm_mul_pd(load(v[i]), w_j));
+        store(_mm_sub_pd(load(column[i]), update), column[i]);
+      }
+    }
+    store(_mm_blendv_pd(alpha, zero, no_reflection), off_diagonal[k]);
+  }
+  for (int i = 0; i < n; ++i) diagonal[i] = a[i * n + i];
+  if (n >= 2) off_diagonal[n - 2] = a[(n - 2) * n + n - 1];
+}
+
+}  // namespace
+
+__attribute__((target("avx2,fma"))) void tridiagonalizePairsAvx2(Pair* a, Pair* v, Pair* w, int n,
+                                                                 Pair* diagonal,
+                                                                 Pair* off_diagonal) {
+  if (n == 10) {
+    tridiagonalizePairs<10>(a, v, w, n, diagonal, off_diagonal);
+  } else {
+    tridiagonalizePairs<0>(a, v, w, n, diagonal, off_diagonal);
+  }
+}
+
 __attribute__((target("avx2,fma"))) bool choleskyAvx2(double* H, int m) {
   for (int j = 0; j < m; ++j) {
     double* column = H + static_cast<std::ptrdiff_t>(j) * m;

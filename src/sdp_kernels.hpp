@@ -11,6 +11,8 @@
 #define CERTREG_HAVE_AVX2_KERNELS 0
 #endif
 
+#include <array>
+
 namespace certreg::sdp_kernels {
 
 // Which entries of the right factor of a product are zero: none, those below its diagonal, or
@@ -24,6 +26,9 @@ struct Term {
   double value;
   int transposed;  // offset of (col, row) in a column-major n x n matrix
 };
+
+// The same element of two matrices, one in each lane.
+using Pair = std::array<double, 2>;
 
 // Whether this CPU runs the AVX2 kernels (checked once).
 bool haveAvx2();
@@ -51,6 +56,14 @@ bool choleskyAvx2(double* H, int m);
 // chain of dependent operations (about twice as fast as Eigen's LLT at 10 x 10; the rounding
 // differs). False when a pivot is not positive (or not a number).
 bool cholesky10Avx2(double* A);
+
+// Two symmetric n x n matrices reduced to tridiagonal form in lockstep, as
+// Iterates::tridiagonalize does (its comment gives the method): a[j * n + i] holds element (i, j),
+// i >= j, of both (lane p the p-th matrix) and is overwritten; v and w are n pairs of workspace;
+// diagonal[i] and off_diagonal[i] receive both matrices' T(i, i) and T(i + 1, i). Each pair of
+// lanes in one 128-bit register, the updates fused (the rounding differs from the portable
+// loops').
+void tridiagonalizePairsAvx2(Pair* a, Pair* v, Pair* w, int n, Pair* diagonal, Pair* off_diagonal);
 
 // x = H^-1 x for H = L L^T, given column-major m x m as choleskyAvx2 leaves it (L below the
 // diagonal and on it, L^T above) and reciprocal = 1 / diag(L): two triangular solves, a column

@@ -566,6 +566,19 @@ struct Iterates {
   // compiler turns into one vector instruction (in isolation 3.4 times as fast as the two one
   // after the other, 4% of a solve) with the same rounding.
   void tridiagonalize() {
+#if CERTREG_HAVE_AVX2_KERNELS
+    if constexpr (N != Eigen::Dynamic) {
+      if (use_avx2) {
+        sdp_kernels::tridiagonalizePairsAvx2(lanes.data(), householder.data(), work.data(), N,
+                                             diagonal_pairs.data(), off_diagonal_pairs.data());
+        for (int p = 0; p < 2; ++p) {
+          for (int i = 0; i < N; ++i) diagonals[p](i) = diagonal_pairs[i][p];
+          for (int i = 0; i + 1 < N; ++i) off_diagonals[p](i) = off_diagonal_pairs[i][p];
+        }
+        return;
+      }
+    }
+#endif
     const int n = N == Eigen::Dynamic ? n_ : N;
     Lanes* a = lanes.data();
     Lanes* v = householder.data();
@@ -684,10 +697,10 @@ struct Iterates {
     if (!(trace > 0.0)) return PolishOutcome::kStopped;
     p.v = start.col(largest).normalized();
     for (int i = 0; i < 3; ++i) {
-      p.work.noalias() = start * p.v;
+      p.work.noalias() = start.lazyProduct(p.v);
       p.v = p.work.normalized();
     }
-    p.work.noalias() = start * p.v;
+    p.work.noalias() = start.lazyProduct(p.v);
     const double leading = p.v.dot(p.work);
     if (!(trace - leading <= kRankOneTail * leading)) return PolishOutcome::kStopped;
     p.v *= std::sqrt(leading);
@@ -699,9 +712,9 @@ struct Iterates {
     polish_projected = false;
     for (int step = 0;; ++step) {
       formDual(C, p.y, p.Z);
-      p.Zv.noalias() = p.Z * p.v;
+      p.Zv.noalias() = p.Z.lazyProduct(p.v);
       formConstraintGradients(b);
-      p.work.noalias() = C * p.v;
+      p.work.noalias() = C.lazyProduct(p.v);
       const double primal_objective = p.v.dot(p.work);
       const double dual_objective = b.dot(p.y);
       const double primal_infeasibility = p.F.norm() / (1.0 + norm_b);
@@ -763,7 +776,7 @@ struct Iterates {
     const int rank = factorPivoted(p.residual);
     if (rank == 0) return false;
     formDual(C, y, p.residual);
-    p.work.noalias() = p.residual * p.v;
+    p.work.noalias() = p.residual.lazyProduct(p.v);
     solveOnPivots(rank, p.work);
     p.y_work.noalias() = p.scaled_Wt * p.work;
     schur_factor.transpose().triangularView<Eigen::Upper>().solveInPlace(p.y_work);
@@ -909,14 +922,14 @@ struct Iterates {
       const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> hessian(hessian_block);  // in place
       if (hessian.info() != Eigen::Success) return false;
       p.trial = p.v + p.dv;
-      p.work.noalias() = p.Z * p.trial;
+      p.work.noalias() = p.Z.lazyProduct(p.trial);
       auto coefficients = p.coefficients.head(tangent);
       coefficients.noalias() = U.transpose() * p.work;
       hessian.solveInPlace(coefficients);
       p.dv.noalias() -= U * coefficients;
     }
     p.v += p.dv;
-    p.work.noalias() = p.Z * p.v;
+    p.work.noalias() = p.Z.lazyProduct(p.v);
     solveOnPivots(rank, p.work);
     for (int k = 0; k < m_; ++k) p.y(k) += p.W.col(k).dot(p.work);
     return true;
@@ -971,6 +984,7 @@ struct Iterates {
       std::conditional_t<N == Eigen::Dynamic, std::vector<Lanes>, std::array<Lanes, kCount>>;
   LaneStorage<kSize * kSize> lanes;
   LaneStorage<kSize> householder, work;
+  LaneStorage<kSize> diagonal_pairs, off_diagonal_pairs;  // the AVX2 kernel's T
   std::array<Vector, 2> diagonals, off_diagonals;
   Vector column;  // L^-T
   Eigen::MatrixXd schur, schur_factor, unshifted_schur;

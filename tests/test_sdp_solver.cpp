@@ -1,12 +1,16 @@
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <initializer_list>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "certreg/sdp_solver.hpp"
+#include "sdp_kernels.hpp"
 
 namespace certreg {
 namespace {
@@ -283,6 +287,47 @@ TEST(SdpSolver, StartsFromAValidStartAndIgnoresAnInvalidOne) {
   problem.start_X = Eigen::MatrixXd::Identity(4, 4);  // wrong size
   EXPECT_EQ(solver.solve(problem).X, default_start.X);
 }
+
+#if CERTREG_HAVE_AVX2_KERNELS
+// The step lengths' tridiagonal reduction of two matrices at once: each lane's T has the
+// eigenvalues of its matrix (an orthogonal similarity), checked against Eigen's solver.
+TEST(SdpKernels, PairedTridiagonalisationKeepsBothSpectra) {
+  if (!sdp_kernels::haveAvx2()) GTEST_SKIP() << "this CPU lacks AVX2 or FMA";
+  std::srand(7);
+  for (int n : {10, 7, 3}) {
+    const Eigen::MatrixXd first = Eigen::MatrixXd::Random(n, n);
+    const Eigen::MatrixXd second = Eigen::MatrixXd::Random(n, n);
+    // The second with a zero column below its first entry: no reflection at k = 0 there.
+    Eigen::MatrixXd with_zero_column = second + second.transpose();
+    with_zero_column.col(0).tail(n - 1).setZero();
+    with_zero_column.row(0).tail(n - 1).setZero();
+    const Eigen::MatrixXd matrices[2] = {first + first.transpose(), with_zero_column};
+    std::vector<sdp_kernels::Pair> a(static_cast<std::size_t>(n * n));
+    for (int j = 0; j < n; ++j) {
+      for (int i = j; i < n; ++i) {
+        for (int p = 0; p < 2; ++p) a[static_cast<std::size_t>(j * n + i)][p] = matrices[p](i, j);
+      }
+    }
+    std::vector<sdp_kernels::Pair> v(static_cast<std::size_t>(n)), w(v), diagonal(v),
+        off_diagonal(v);
+    sdp_kernels::tridiagonalizePairsAvx2(a.data(), v.data(), w.data(), n, diagonal.data(),
+                                         off_diagonal.data());
+    for (int p = 0; p < 2; ++p) {
+      Eigen::MatrixXd T = Eigen::MatrixXd::Zero(n, n);
+      for (int i = 0; i < n; ++i) T(i, i) = diagonal[static_cast<std::size_t>(i)][p];
+      for (int i = 0; i + 1 < n; ++i) {
+        T(i + 1, i) = T(i, i + 1) = off_diagonal[static_cast<std::size_t>(i)][p];
+      }
+      const Eigen::VectorXd expected =
+          Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(matrices[p]).eigenvalues();
+      const Eigen::VectorXd reduced =
+          Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(T).eigenvalues();
+      EXPECT_LT((reduced - expected).cwiseAbs().maxCoeff(), 1e-12 * matrices[p].norm())
+          << "n " << n << ", lane " << p;
+    }
+  }
+}
+#endif
 
 }  // namespace
 }  // namespace certreg
