@@ -302,14 +302,15 @@ TEST(SdpKernels, PairedTridiagonalisationKeepsBothSpectra) {
     with_zero_column.col(0).tail(n - 1).setZero();
     with_zero_column.row(0).tail(n - 1).setZero();
     const Eigen::MatrixXd matrices[2] = {first + first.transpose(), with_zero_column};
-    std::vector<sdp_kernels::Pair> a(static_cast<std::size_t>(n * n));
+    const auto size = static_cast<std::size_t>(n);
+    std::vector<sdp_kernels::Pair> a(size * size);
     for (int j = 0; j < n; ++j) {
       for (int i = j; i < n; ++i) {
-        for (int p = 0; p < 2; ++p) a[static_cast<std::size_t>(j * n + i)][p] = matrices[p](i, j);
+        const std::size_t offset = static_cast<std::size_t>(j) * size + static_cast<std::size_t>(i);
+        for (int p = 0; p < 2; ++p) a[offset][p] = matrices[p](i, j);
       }
     }
-    std::vector<sdp_kernels::Pair> v(static_cast<std::size_t>(n)), w(v), diagonal(v),
-        off_diagonal(v);
+    std::vector<sdp_kernels::Pair> v(size), w(v), diagonal(v), off_diagonal(v);
     sdp_kernels::tridiagonalizePairsAvx2(a.data(), v.data(), w.data(), n, diagonal.data(),
                                          off_diagonal.data());
     for (int p = 0; p < 2; ++p) {
