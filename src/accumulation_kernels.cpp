@@ -12,7 +12,7 @@ namespace certreg::accumulation_kernels {
 
 namespace {
 
-constexpr std::ptrdiff_t kBlock = 128;  // columns a block: 9 KB and its products 16 KB, in L1
+constexpr std::ptrdiff_t kBlock = 128;  // columns a block: 9 KB and its products 20 KB, in L1
 
 // Column i of `count` in lanes 0 to 2 and 0 in lane 3, read without the memory past the last
 // column: a full load and a blend below it (lane 3 is then the next column's first entry), a
@@ -56,11 +56,15 @@ __attribute__((target("avx2,fma"))) inline Products products(__m256d xt, const d
 
 // moments[k] += p(x) q_k(c) over the block's columns, for the three products q_k = c_a c_b of
 // the upper triangle of c c^T from k = kFirst (0: c0 c0, c0 c1, c0 c2; 3: c1 c1, c1 c2, c2 c2):
-// nine accumulators, in registers for the whole block.
+// nine accumulators, in registers for the whole block. The first pass keeps the second's three
+// products, formed in 128-bit and scalar instructions, in second_q (4 a column): the second pass
+// then broadcasts them from memory instead of forming them in 256-bit ones (3 to 4% faster on
+// Zen 1, the same products).
 template <int kFirst, bool kWeighted>
 __attribute__((target("avx2,fma"))) inline void addMomentsBlock(
     Columns3 x, Columns3 normals, const double* weights, std::ptrdiff_t begin, std::ptrdiff_t end,
-    std::ptrdiff_t count, __m256d source, Products* block, __m256d (&moments)[6][3]) {
+    std::ptrdiff_t count, __m256d source, Products* block, double* second_q,
+    __m256d (&moments)[6][3]) {
   __m256d* const first = moments[kFirst];
   __m256d* const second = moments[kFirst + 1];
   __m256d* const third = moments[kFirst + 2];
@@ -79,17 +83,19 @@ __attribute__((target("avx2,fma"))) inline void addMomentsBlock(
       p = block[i - begin];
     }
     __m256d q0, q1, q2;
+    double* const later = second_q + 4 * (i - begin);
     if constexpr (kFirst == 0) {
       const __m256d c0 = _mm256_broadcast_sd(c);
       q0 = _mm256_mul_pd(c0, c0);
       q1 = _mm256_mul_pd(c0, _mm256_broadcast_sd(c + 1));
       q2 = _mm256_mul_pd(c0, _mm256_broadcast_sd(c + 2));
+      const __m128d c1_c2 = _mm_loadu_pd(c + 1);
+      _mm_store_pd(later, _mm_mul_pd(_mm_movedup_pd(c1_c2), c1_c2));  // c1 c1, c1 c2
+      later[2] = c[2] * c[2];
     } else {
-      const __m256d c1 = _mm256_broadcast_sd(c + 1);
-      const __m256d c2 = _mm256_broadcast_sd(c + 2);
-      q0 = _mm256_mul_pd(c1, c1);
-      q1 = _mm256_mul_pd(c1, c2);
-      q2 = _mm256_mul_pd(c2, c2);
+      q0 = _mm256_broadcast_sd(later);
+      q1 = _mm256_broadcast_sd(later + 1);
+      q2 = _mm256_broadcast_sd(later + 2);
     }
     m00 = _mm256_fmadd_pd(p.part[0], q0, m00);
     m01 = _mm256_fmadd_pd(p.part[1], q0, m01);
@@ -182,11 +188,14 @@ __attribute__((target("avx2,fma"))) inline void addPlanesWeighted(
   __m256d offsets[3] = {_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd()};
   double offset_square = 0.0;
   Products block[kBlock];  // the block's products p(x), from the first pass for the second
+  alignas(32) double second_q[4 * kBlock];  // and its columns' c1 c1, c1 c2, c2 c2
   const __m256d source = _mm256_setr_pd(source_centre[0], source_centre[1], source_centre[2], -1.0);
   for (std::ptrdiff_t begin = 0; begin < count; begin += kBlock) {
     const std::ptrdiff_t end = std::min(count, begin + kBlock);
-    addMomentsBlock<0, kWeighted>(x, normals, weights, begin, end, count, source, block, moments);
-    addMomentsBlock<3, kWeighted>(x, normals, weights, begin, end, count, source, block, moments);
+    addMomentsBlock<0, kWeighted>(x, normals, weights, begin, end, count, source, block, second_q,
+                                  moments);
+    addMomentsBlock<3, kWeighted>(x, normals, weights, begin, end, count, source, block, second_q,
+                                  moments);
     addOffsetsBlock<kWeighted>(x, y, normals, weights, begin, end, count, target_centre, block,
                                offsets, offset_square);
   }
