@@ -143,8 +143,6 @@ accumulation_kernels::PlaneSums definedPlaneSums(const Eigen::Matrix3Xd& x,
   return sums;
 }
 
-// Each SIMD kernel, on every count up to 9 and a long batch, contiguous and strided: the sums
-// of the definition to rounding, relative to the largest of each group.
 // Every sum of a kernel's to 1e-13 of the largest of its kind in the definition's.
 void expectSumsNear(const accumulation_kernels::PlaneSums& sums,
                     const accumulation_kernels::PlaneSums& expected, Eigen::Index count) {
@@ -160,6 +158,8 @@ void expectSumsNear(const accumulation_kernels::PlaneSums& sums,
   EXPECT_NEAR(sums.offset_square, expected.offset_square, 1e-13 * expected.offset_square) << count;
 }
 
+// Each SIMD kernel, on every count up to 9 and a long batch, contiguous and strided: the sums
+// of the definition to rounding, relative to the largest of each group.
 template <typename Kernel>
 void expectKernelGivesTheDefinedSums(Kernel kernel) {
   std::mt19937_64 rng(47);

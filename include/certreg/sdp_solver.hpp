@@ -70,10 +70,10 @@ struct SdpSettings {
   // is tried again once the merit (the largest of the three) has halved since the last attempt, or
   // fallen by 1e4 when that attempt ended at a rank-one point whose C - A^T y is not PSD (not
   // optimal). The multipliers of a rank-one point are not unique when the constraints are redundant
-  // there (as in the strengthened relaxation), and Newton's least-norm steps can end at ones with C
-  // - A^T y indefinite beside PSD ones: then the interior-point iterate's y is projected onto the
-  // multipliers of the polished point in the metric of the iteration's Schur complement, and that
-  // point is taken when the projection passes the same tests.
+  // there (as in the strengthened relaxation), and Newton's least-norm steps can end at ones whose
+  // C - A^T y is indefinite beside PSD ones: then the interior-point iterate's y is projected onto
+  // the multipliers of the polished point in the metric of the iteration's Schur complement, and
+  // that point is taken when the projection passes the same tests.
   bool rank_one_polish = true;
   double polish_start = 0.3;
   int max_polish_steps = 7;
