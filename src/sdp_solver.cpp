@@ -154,44 +154,7 @@ struct Iterates {
       }
     }
     term_offsets[A.size()] = static_cast<int>(next - terms.data());
-    // The adjoint's terms by element of the lower triangle, in the order of `terms`.
-    adjoint_terms.clear();
-    adjoint_elements.clear();
-    adjoint_constraints.clear();
-    adjoint_values.clear();
-    adjoint_uncovered.clear();
-    for (int j = 0; j < n_; ++j) {
-      for (int i = j; i < n_; ++i) {
-        const int index = j * n_ + i;
-        const int mirror = i * n_ + j;
-        const int first = static_cast<int>(adjoint_values.size());
-        for (std::size_t k = 0; k < A.size(); ++k) {
-          for (const FullEntry& e : full(static_cast<int>(k))) {
-            if (e.row != i || e.col != j) continue;
-            adjoint_constraints.push_back(static_cast<int>(k));
-            adjoint_values.push_back(e.value);
-          }
-        }
-        const int last = static_cast<int>(adjoint_values.size());
-        if (last == first) {
-          adjoint_uncovered.push_back(index);
-          if (mirror != index) adjoint_uncovered.push_back(mirror);
-        } else if (last == first + 1) {
-          adjoint_terms.push_back(
-              {index, mirror, adjoint_constraints.back(), adjoint_values.back()});
-          adjoint_constraints.pop_back();
-          adjoint_values.pop_back();
-        } else {
-          adjoint_elements.push_back({index, mirror, first, last});
-        }
-      }
-    }
-    // By their count of terms, so that the loop over an element's terms runs the same count
-    // many times in a row, which the branch predictor follows.
-    std::stable_sort(adjoint_elements.begin(), adjoint_elements.end(),
-                     [](const AdjointElement& a, const AdjointElement& b) {
-                       return a.last - a.first < b.last - b.first;
-                     });
+    buildAdjointTables();
     // Every A_k's terms padded with zeros to the same even count, when that is small.
     int most = 0;
     for (std::size_t k = 0; k < A.size(); ++k) {
@@ -211,6 +174,69 @@ struct Iterates {
         padded_cols[slot++] = e.col;
       }
     }
+  }
+
+  // The adjoint's terms by element of the lower triangle, in the order of `terms`: a counting
+  // sort of the terms with row >= col on their element, one pass over the terms.
+  void buildAdjointTables() {
+    const std::size_t elements = static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_);
+    std::vector<int> element_first(elements + 1, 0);     // by offset j * n + i of (i, j)
+    const auto offset_of = [this](const FullEntry& e) {  // of (e.row, e.col)
+      return static_cast<std::size_t>(e.col) * static_cast<std::size_t>(n_) +
+             static_cast<std::size_t>(e.row);
+    };
+    const int constraint_count = static_cast<int>(term_offsets.size()) - 1;
+    for (int k = 0; k < constraint_count; ++k) {  // `terms` may hold more, of earlier constraints
+      for (const FullEntry& e : full(k)) {
+        if (e.row >= e.col) ++element_first[offset_of(e) + 1];
+      }
+    }
+    for (std::size_t offset = 0; offset < elements; ++offset) {
+      element_first[offset + 1] += element_first[offset];
+    }
+    std::vector<int> next(element_first.begin(), element_first.end() - 1);
+    std::vector<int> constraint(static_cast<std::size_t>(element_first[elements]));
+    std::vector<double> value(constraint.size());
+    for (int k = 0; k < constraint_count; ++k) {
+      for (const FullEntry& e : full(k)) {
+        if (e.row < e.col) continue;
+        const auto slot = static_cast<std::size_t>(next[offset_of(e)]++);
+        constraint[slot] = k;
+        value[slot] = e.value;
+      }
+    }
+    adjoint_terms.clear();
+    adjoint_elements.clear();
+    adjoint_constraints.clear();
+    adjoint_values.clear();
+    adjoint_uncovered.clear();
+    for (int j = 0; j < n_; ++j) {
+      for (int i = j; i < n_; ++i) {
+        const int index = j * n_ + i;
+        const int mirror = i * n_ + j;
+        const int begin = element_first[static_cast<std::size_t>(index)];
+        const int end = element_first[static_cast<std::size_t>(index) + 1];
+        if (end == begin) {
+          adjoint_uncovered.push_back(index);
+          if (mirror != index) adjoint_uncovered.push_back(mirror);
+        } else if (end == begin + 1) {
+          const auto only = static_cast<std::size_t>(begin);
+          adjoint_terms.push_back({index, mirror, constraint[only], value[only]});
+        } else {
+          const int first = static_cast<int>(adjoint_values.size());
+          adjoint_constraints.insert(adjoint_constraints.end(), constraint.begin() + begin,
+                                     constraint.begin() + end);
+          adjoint_values.insert(adjoint_values.end(), value.begin() + begin, value.begin() + end);
+          adjoint_elements.push_back({index, mirror, first, first + (end - begin)});
+        }
+      }
+    }
+    // By their count of terms, so that the loop over an element's terms runs the same count
+    // many times in a row, which the branch predictor follows.
+    std::stable_sort(adjoint_elements.begin(), adjoint_elements.end(),
+                     [](const AdjointElement& a, const AdjointElement& b) {
+                       return a.last - a.first < b.last - b.first;
+                     });
   }
 
   bool sameConstraints(const std::vector<SparseSymmetricMatrix>& A) const {

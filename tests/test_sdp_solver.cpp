@@ -82,6 +82,18 @@ TEST(SdpSolver, LovaszThetaOfTheFiveCycleIsSqrtFive) {
   expectOptimal(lovaszTheta(5, cycle(5)), -std::sqrt(5.0));
 }
 
+// theta(C_n) = n cos(pi / n) / (1 + cos(pi / n)) for odd n (Lovasz, 1979). One solver from the
+// smallest to the largest and back: its tables of the constraints are rebuilt at each size.
+TEST(SdpSolver, LovaszThetaOfLargerOddCyclesHasItsClosedForm) {
+  SdpSolver solver;
+  for (const int n : {9, 25, 41, 9}) {
+    const double c = std::cos(std::acos(-1.0) / n);
+    const SdpSolution solution = solver.solve(lovaszTheta(n, cycle(n)));
+    ASSERT_EQ(solution.status, SdpStatus::kOptimal) << "n = " << n;
+    EXPECT_NEAR(solution.primal_objective, -n * c / (1.0 + c), 1e-8) << "n = " << n;
+  }
+}
+
 TEST(SdpSolver, LovaszThetaOfTheCompleteGraphIsOne) {
   expectOptimal(lovaszTheta(6, complete(6)), -1.0);
 }
