@@ -341,6 +341,9 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
   };
   result.iterations = solution.iterations;
   result.sdp_status = solution.status;
+  if (solution.status == SdpStatus::kInvalidProblem) {  // buildRelaxation's never is
+    return finish(RegistrationStatus::kSolverFailed, "SDP solver failed: invalid_problem");
+  }
 
   // Recovery (eq. 17): the null vector of Z*, dehomogenised, projected onto SO(3) and refined
   // locally; the leading eigenvector of X* (the same at a tight optimum) is the other candidate,

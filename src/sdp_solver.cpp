@@ -48,6 +48,8 @@ const char* toString(SdpStatus status) {
       return "primal_infeasible";
     case SdpStatus::kDualInfeasible:
       return "dual_infeasible";
+    case SdpStatus::kInvalidProblem:
+      return "invalid_problem";
   }
   return "unknown";
 }
@@ -1289,6 +1291,23 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
   }
 }
 
+// The solver's preconditions (SdpSolver::solve): what it reads is inside the arrays and finite.
+bool readable(const SdpProblem& problem) {
+  const Eigen::Index n = problem.C.rows();
+  if (n < 1 || problem.C.cols() != n || !problem.C.allFinite()) return false;
+  if (problem.b.size() != static_cast<Eigen::Index>(problem.A.size()) || !problem.b.allFinite()) {
+    return false;
+  }
+  for (const SparseSymmetricMatrix& A_k : problem.A) {
+    for (const SparseSymmetricMatrix::Entry& e : A_k.entries) {
+      if (e.row < 0 || e.row >= n || e.col < 0 || e.col >= n || !std::isfinite(e.value)) {
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 struct SdpSolver::Workspace {
@@ -1303,6 +1322,11 @@ SdpSolver::SdpSolver(SdpSolver&&) noexcept = default;
 SdpSolver& SdpSolver::operator=(SdpSolver&&) noexcept = default;
 
 SdpSolution SdpSolver::solve(const SdpProblem& problem, const SdpSettings& settings) {
+  if (!readable(problem)) {
+    SdpSolution solution;
+    solution.status = SdpStatus::kInvalidProblem;
+    return solution;
+  }
   if (problem.C.rows() == 10) return solveWith(workspace_->registration_size, problem, settings);
   return solveWith(workspace_->any_size, problem, settings);
 }

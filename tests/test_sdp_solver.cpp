@@ -5,8 +5,10 @@
 #include <cstdlib>
 #include <fstream>
 #include <initializer_list>
+#include <limits>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "certreg/sdp_solver.hpp"
@@ -218,6 +220,41 @@ TEST(SdpSolver, DetectsDualInfeasibility) {
   problem.A.push_back(single(1, 1, 1.0));
   problem.b = Eigen::VectorXd::Ones(1);
   EXPECT_EQ(SdpSolver().solve(problem).status, SdpStatus::kDualInfeasible);
+}
+
+// Each malformed problem gets kInvalidProblem and nothing else: no iterate is read or written
+// (under AddressSanitizer a read outside C would fail the test), and the same solver then solves
+// a well-formed problem as a fresh one does.
+TEST(SdpSolver, RejectsMalformedProblems) {
+  const SdpProblem valid = lovaszTheta(5, cycle(5));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::pair<std::string, SdpProblem>> malformed;
+  auto add = [&](const std::string& name, auto change) {
+    SdpProblem problem = valid;
+    change(problem);
+    malformed.emplace_back(name, problem);
+  };
+  add("empty C", [](SdpProblem& p) { p.C.resize(0, 0); });
+  add("C not square", [](SdpProblem& p) { p.C.conservativeResize(5, 4); });
+  add("C not finite", [&](SdpProblem& p) { p.C(1, 2) = nan; });
+  add("b shorter than A", [](SdpProblem& p) { p.b.conservativeResize(p.b.size() - 1); });
+  add("b not finite", [](SdpProblem& p) { p.b(0) = std::numeric_limits<double>::infinity(); });
+  add("row outside C", [](SdpProblem& p) { p.A[1].entries[0].row = 5; });
+  add("column outside C", [](SdpProblem& p) { p.A[2].entries[0].col = 7; });
+  add("negative index", [](SdpProblem& p) { p.A[0].entries[3].row = -1; });
+  add("value not finite", [&](SdpProblem& p) { p.A[3].entries[0].value = nan; });
+  SdpSolver solver;
+  for (const auto& [name, problem] : malformed) {
+    const SdpSolution solution = solver.solve(problem);
+    EXPECT_EQ(solution.status, SdpStatus::kInvalidProblem) << name;
+    EXPECT_STREQ(toString(solution.status), "invalid_problem") << name;
+    EXPECT_EQ(solution.X.size(), 0) << name;
+    EXPECT_EQ(solution.iterations, 0) << name;
+  }
+  const SdpSolution expected = SdpSolver().solve(valid);
+  const SdpSolution solution = solver.solve(valid);
+  ASSERT_EQ(solution.status, SdpStatus::kOptimal);
+  EXPECT_EQ(solution.primal_objective, expected.primal_objective);
 }
 
 TEST(SdpSolver, ReportsTheIterationLimit) {

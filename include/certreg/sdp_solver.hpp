@@ -91,6 +91,7 @@ enum class SdpStatus {
   kNumericalFailure,
   kPrimalInfeasible,  // y is a ray: b^T y > 0, A^T y <= 0
   kDualInfeasible,    // X is a ray: <C, X> < 0, A(X) = 0
+  kInvalidProblem,    // not an SDP the solver can read (SdpSolver::solve); nothing solved
 };
 
 const char* toString(SdpStatus status);
@@ -124,6 +125,8 @@ class SdpSolver {
   SdpSolver(SdpSolver&&) noexcept;
   SdpSolver& operator=(SdpSolver&&) noexcept;
 
+  /// kInvalidProblem, with empty X, y and S, unless C is square (n >= 1) and finite, b has one
+  /// finite value per A_k, and every entry of every A_k is finite and inside C.
   SdpSolution solve(const SdpProblem& problem) { return solve(problem, settings_); }
   /// With other settings for this solve only.
   SdpSolution solve(const SdpProblem& problem, const SdpSettings& settings);
