@@ -1230,33 +1230,6 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     // rather than at the predictor's own: two eigenvalue bounds fewer per iteration, which
     // costs no iteration at moderate accuracy and about one at 1e-9 (certreg_bench).
     direction(0.0, false);
-    // The rank-one polish from the full step of the direction in w.dX, w.dy; true when it
-    // polished.
-    auto polishFullStep = [&] {
-      w.polish_X = w.X + w.dX;
-      w.polish_y = w.y + w.dy;
-      const auto outcome = w.polishRankOne(C, b, norm_b, norm_C, settings, solution.polish_steps);
-      if (outcome == Iterates<N>::PolishOutcome::kPolished) {
-        solution.polished = true;
-        solution.multipliers_projected = w.polish_projected;
-        return true;
-      }
-      // A rank-one point with C - A^T y not PSD is a stationary point that is not optimal (an
-      // early attempt may reach one on a tight SDP too); a relaxation that is not tight leads
-      // there again and again, at several Newton steps an attempt, so the next attempt waits for
-      // a merit smaller by 1e4.
-      const bool not_positive = outcome == Iterates<N>::PolishOutcome::kNotPositive;
-      next_polish_merit = merit * (not_positive ? 1e-4 : 0.5);
-      return false;
-    };
-    // The polish, from the predictor's full step X + dX_aff, y + dy_aff: that extrapolation
-    // toward the optimum is much nearer rank one than X (on the benchmark's SDPs after one
-    // iteration X's trace outside its leading eigenvalue is 0.5 to 2 of it, the step's 0.02 to
-    // 0.3), so the polish mostly takes over an iteration sooner.
-    const bool polish_now = settings.rank_one_polish && merit <= next_polish_merit;
-    if (polish_now && merit <= settings.polish_start && polishFullStep()) {
-      return finish(SdpStatus::kOptimal, iteration + 1, false);
-    }
     const double alpha_p_aff = std::min(1.0, previous_alpha_p / settings.step_fraction);
     const double alpha_d_aff = std::min(1.0, previous_alpha_d / settings.step_fraction);
     const double mu_aff =
@@ -1266,13 +1239,27 @@ SdpSolution solveWith(Iterates<N>& w, const SdpProblem& problem, const SdpSettin
     w.dX_aff = w.dX;
     w.dS_aff = w.dS;
     direction(sigma * mu, true);
-    // Before the merit is within polish_start, from the corrector's full step X + dX, y + dy:
-    // on half of the benchmark's SDPs that of the first iteration is already within the polish's
-    // rank-one test (its trace outside the leading eigenvalue 0.002 to 0.3 of it), and the
-    // polish takes over an iteration sooner there (0.38 iterations fewer, 0.56 Newton steps
-    // more on average from the relaxation's start).
-    if (polish_now && merit > settings.polish_start && polishFullStep()) {
-      return finish(SdpStatus::kOptimal, iteration + 1, false);
+    // The rank-one polish from the corrector's full step X + dX, y + dy, an extrapolation toward
+    // the optimum much nearer rank one than X: on half of the benchmark's SDPs that of the first
+    // iteration is within the polish's rank-one test (its trace outside the leading eigenvalue
+    // 0.002 to 0.3 of it, X's 0.5 to 2). From it rather than from the predictor's full step
+    // once the merit is small: on the benchmark's SDPs 3.84 -> 3.66 iterations from the default
+    // start, 1.97 -> 1.94 from the relaxation's; on 3200 random SDPs 4.92 -> 4.74.
+    if (settings.rank_one_polish && merit <= next_polish_merit) {
+      w.polish_X = w.X + w.dX;
+      w.polish_y = w.y + w.dy;
+      const auto outcome = w.polishRankOne(C, b, norm_b, norm_C, settings, solution.polish_steps);
+      if (outcome == Iterates<N>::PolishOutcome::kPolished) {
+        solution.polished = true;
+        solution.multipliers_projected = w.polish_projected;
+        return finish(SdpStatus::kOptimal, iteration + 1, false);
+      }
+      // A rank-one point with C - A^T y not PSD is a stationary point that is not optimal (an
+      // early attempt may reach one on a tight SDP too); a relaxation that is not tight leads
+      // there again and again, at several Newton steps an attempt, so the next attempt waits for
+      // a merit smaller by 1e4.
+      const bool not_positive = outcome == Iterates<N>::PolishOutcome::kNotPositive;
+      next_polish_merit = merit * (not_positive ? 1e-4 : 0.5);
     }
     auto [alpha_p, alpha_d] = w.stepLengths(settings.step_fraction);
     if (!std::isfinite(alpha_p) || !std::isfinite(alpha_d)) {

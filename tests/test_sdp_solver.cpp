@@ -131,15 +131,13 @@ TEST(SdpSolver, MaxCutOfAnEvenCycleIsPolishedToItsRankOneSolution) {
 TEST(SdpSolver, RankOnePolishRejectsAStationaryPointThatIsNotOptimal) {
   // Max-cut of the triangle: the relaxation's optimum 9/4 has rank two; the cut x = (1, -1, 1)
   // (2 edges) is a rank-one point where A(x x^T) = b and (C - A^T y) x = 0 for some y, with
-  // C - A^T y indefinite. Started next to it, with the polish tried at once, Newton's method
-  // converges there, and the PSD test must turn that point down.
+  // C - A^T y indefinite. Started next to it (the polish is tried from the first iteration on),
+  // Newton's method converges there, and the PSD test must turn that point down.
   SdpProblem problem = maxCut(3, complete(3));
   const Eigen::Vector3d cut(1.0, -1.0, 1.0);
   problem.start_X = cut * cut.transpose() + 0.01 * Eigen::Matrix3d::Identity();
   problem.start_y = -3.0 * Eigen::VectorXd::Ones(3);  // S = C + 3 I > 0
-  SdpSettings settings;
-  settings.polish_start = 1e3;
-  const SdpSolution solution = SdpSolver(settings).solve(problem);
+  const SdpSolution solution = SdpSolver().solve(problem);
   ASSERT_EQ(solution.status, SdpStatus::kOptimal);
   EXPECT_NEAR(solution.primal_objective, -9.0 / 4.0, 1e-8);
   EXPECT_FALSE(solution.polished);

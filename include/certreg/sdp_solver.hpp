@@ -61,9 +61,8 @@ struct SdpSettings {
   double infeasibility_ratio = 1e8;  // ray detection threshold for infeasibility
   SdpKernels kernels = SdpKernels::kFastest;
   // Rank-one polish: Newton's method on the optimality conditions at rank one, X = v v^T:
-  // A(v v^T) = b and (C - A^T y) v = 0, from the full step of an iteration's direction when its
-  // X is about rank one: the predictor's X + dX_aff, y + dy_aff once the relative gap and
-  // infeasibilities are all within polish_start, the corrector's X + dX, y + dy before. Its point
+  // A(v v^T) = b and (C - A^T y) v = 0, from an iteration's full step X + dX, y + dy when that
+  // is about rank one. Its point
   // is taken only when it meets the tolerances with S = C - A^T y + tau I proved PSD by a Cholesky
   // factorisation, tau = feasibility_tolerance (1 + ||C||) / (2 sqrt(n)) (a dual infeasibility of
   // half the tolerance); otherwise the interior-point iterations go on from where they were, and it
@@ -75,7 +74,6 @@ struct SdpSettings {
   // the multipliers of the polished point in the metric of the iteration's Schur complement, and
   // that point is taken when the projection passes the same tests.
   bool rank_one_polish = true;
-  double polish_start = 0.3;
   int max_polish_steps = 7;
   // Once the tolerances are met, the polish goes on while its merit exceeds polish_tolerance
   // and each step still lowers it (within max_polish_steps): C - A^T y then accurate to
