@@ -143,8 +143,10 @@ struct Iterates {
       constraint_sizes.push_back(A_k.entries.size());
       constraint_entries.insert(constraint_entries.end(), A_k.entries.begin(), A_k.entries.end());
     }
-    std::size_t count = 0;
-    for (const SparseSymmetricMatrix& A_k : A) count += 2 * A_k.entries.size();
+    std::size_t count = 0;  // exactly the terms below: `terms` holds no other constraints'
+    for (const SparseSymmetricMatrix& A_k : A) {
+      for (const SparseSymmetricMatrix::Entry& e : A_k.entries) count += e.row == e.col ? 1 : 2;
+    }
     terms.resize(count);
     term_offsets.resize(A.size() + 1);
     FullEntry* next = terms.data();
@@ -187,11 +189,8 @@ struct Iterates {
       return static_cast<std::size_t>(e.col) * static_cast<std::size_t>(n_) +
              static_cast<std::size_t>(e.row);
     };
-    const int constraint_count = static_cast<int>(term_offsets.size()) - 1;
-    for (int k = 0; k < constraint_count; ++k) {  // `terms` may hold more, of earlier constraints
-      for (const FullEntry& e : full(k)) {
-        if (e.row >= e.col) ++element_first[offset_of(e) + 1];
-      }
+    for (const FullEntry& e : terms) {
+      if (e.row >= e.col) ++element_first[offset_of(e) + 1];
     }
     for (std::size_t offset = 0; offset < elements; ++offset) {
       element_first[offset + 1] += element_first[offset];
@@ -199,6 +198,7 @@ struct Iterates {
     std::vector<int> next(element_first.begin(), element_first.end() - 1);
     std::vector<int> constraint(static_cast<std::size_t>(element_first[elements]));
     std::vector<double> value(constraint.size());
+    const int constraint_count = static_cast<int>(term_offsets.size()) - 1;
     for (int k = 0; k < constraint_count; ++k) {
       for (const FullEntry& e : full(k)) {
         if (e.row < e.col) continue;
