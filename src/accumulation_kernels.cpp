@@ -12,7 +12,7 @@ namespace certreg::accumulation_kernels {
 
 namespace {
 
-constexpr std::ptrdiff_t kBlock = 128;  // columns a block: 9 KB and its products 20 KB, in L1
+// A block's columns take 9 KB and their products 20 KB, in L1.
 
 // Column i of `count` in lanes 0 to 2 and 0 in lane 3, read without the memory past the last
 // column: a full load and a blend below it (lane 3 is then the next column's first entry), a
@@ -152,22 +152,70 @@ __attribute__((target("avx2,fma"))) inline void addOffsetsBlock(
   offset_square = square;
 }
 
-// Adds the kernels' registers to `sums`: moments[k] holds column k of the 10 x 6 moments in its
-// lanes 0 to 9, offsets[a] column a of the 4 x 3 offsets.
-__attribute__((target("avx2,fma"))) inline void addRegisters(const __m256d (&moments)[6][3],
-                                                             const __m256d (&offsets)[3],
-                                                             double offset_square,
-                                                             PlaneSums& sums) {
-  alignas(32) double column[12];
+// A block's or a batch's sums in registers: moments[k] holds column k of the 10 x 6 moments in
+// its lanes 0 to 9, offsets[a] column a of the 4 x 3 offsets.
+struct SumRegisters {
+  __m256d moments[6][3];
+  __m256d offsets[3];
+  double offset_square;
+};
+
+__attribute__((target("avx2,fma"))) inline void setZero(SumRegisters& sums) {
+  for (auto& products_of_q : sums.moments) {
+    for (__m256d& part : products_of_q) part = _mm256_setzero_pd();
+  }
+  for (__m256d& offset : sums.offsets) offset = _mm256_setzero_pd();
+  sums.offset_square = 0.0;
+}
+
+// twoSum lane by lane.
+__attribute__((target("avx2,fma"))) inline void twoSumLanes(__m256d addend, __m256d& sum,
+                                                            __m256d& error) {
+  const __m256d new_sum = _mm256_add_pd(sum, addend);
+  const __m256d addend_part = _mm256_sub_pd(new_sum, sum);
+  error =
+      _mm256_add_pd(error, _mm256_add_pd(_mm256_sub_pd(sum, _mm256_sub_pd(new_sum, addend_part)),
+                                         _mm256_sub_pd(addend, addend_part)));
+  sum = new_sum;
+}
+
+// A block's sums added to the batch's, and their roundings to the batch's errors.
+__attribute__((target("avx2,fma"))) inline void addBlock(const SumRegisters& block,
+                                                         SumRegisters& sum, SumRegisters& error) {
   for (int k = 0; k < 6; ++k) {
-    for (int part = 0; part < 3; ++part) _mm256_store_pd(column + 4 * part, moments[k][part]);
-    for (int i = 0; i < 10; ++i) sums.moments[10 * k + i] += column[i];
+    for (int part = 0; part < 3; ++part) {
+      twoSumLanes(block.moments[k][part], sum.moments[k][part], error.moments[k][part]);
+    }
+  }
+  for (int a = 0; a < 3; ++a) twoSumLanes(block.offsets[a], sum.offsets[a], error.offsets[a]);
+  twoSum(block.offset_square, sum.offset_square, error.offset_square);
+}
+
+// Adds the batch's sums and errors in registers to `sums`.
+__attribute__((target("avx2,fma"))) inline void addRegisters(const SumRegisters& sum,
+                                                             const SumRegisters& error,
+                                                             PlaneSums& sums) {
+  alignas(32) double column[12], column_error[12];
+  for (int k = 0; k < 6; ++k) {
+    for (int part = 0; part < 3; ++part) {
+      _mm256_store_pd(column + 4 * part, sum.moments[k][part]);
+      _mm256_store_pd(column_error + 4 * part, error.moments[k][part]);
+    }
+    for (int i = 0; i < 10; ++i) {
+      twoSum(column[i], sums.moments[10 * k + i], sums.moments_error[10 * k + i]);
+      sums.moments_error[10 * k + i] += column_error[i];
+    }
   }
   for (int a = 0; a < 3; ++a) {
-    _mm256_store_pd(column, offsets[a]);
-    for (int i = 0; i < 4; ++i) sums.offsets[4 * a + i] += column[i];
+    _mm256_store_pd(column, sum.offsets[a]);
+    _mm256_store_pd(column_error, error.offsets[a]);
+    for (int i = 0; i < 4; ++i) {
+      twoSum(column[i], sums.offsets[4 * a + i], sums.offsets_error[4 * a + i]);
+      sums.offsets_error[4 * a + i] += column_error[i];
+    }
   }
-  sums.offset_square += offset_square;
+  twoSum(sum.offset_square, sums.offset_square, sums.offset_square_error);
+  sums.offset_square_error += error.offset_square;
 }
 
 // The sums stay in registers over a block of columns (term by term, the members are loaded and
@@ -181,25 +229,24 @@ template <bool kWeighted>
 __attribute__((target("avx2,fma"))) inline void addPlanesWeighted(
     Columns3 x, Columns3 y, Columns3 normals, const double* weights, std::ptrdiff_t count,
     const double* source_centre, const double* target_centre, PlaneSums& sums) {
-  __m256d moments[6][3];
-  for (auto& products_of_q : moments) {
-    for (__m256d& part : products_of_q) part = _mm256_setzero_pd();
-  }
-  __m256d offsets[3] = {_mm256_setzero_pd(), _mm256_setzero_pd(), _mm256_setzero_pd()};
-  double offset_square = 0.0;
+  SumRegisters sum, error, block_sum;
+  setZero(sum);
+  setZero(error);
   Products block[kBlock];  // the block's products p(x), from the first pass for the second
   alignas(32) double second_q[4 * kBlock];  // and its columns' c1 c1, c1 c2, c2 c2
   const __m256d source = _mm256_setr_pd(source_centre[0], source_centre[1], source_centre[2], -1.0);
   for (std::ptrdiff_t begin = 0; begin < count; begin += kBlock) {
     const std::ptrdiff_t end = std::min(count, begin + kBlock);
+    setZero(block_sum);
     addMomentsBlock<0, kWeighted>(x, normals, weights, begin, end, count, source, block, second_q,
-                                  moments);
+                                  block_sum.moments);
     addMomentsBlock<3, kWeighted>(x, normals, weights, begin, end, count, source, block, second_q,
-                                  moments);
+                                  block_sum.moments);
     addOffsetsBlock<kWeighted>(x, y, normals, weights, begin, end, count, target_centre, block,
-                               offsets, offset_square);
+                               block_sum.offsets, block_sum.offset_square);
+    addBlock(block_sum, sum, error);
   }
-  addRegisters(moments, offsets, offset_square, sums);
+  addRegisters(sum, error, sums);
 }
 
 }  // namespace
@@ -265,57 +312,68 @@ CERTREG_AVX512 inline __m256d foldHalves(__m512d v) {
 CERTREG_AVX512 void addPlanesAvx512(Columns3 x, Columns3 y, Columns3 normals, const double* weights,
                                     std::ptrdiff_t count, const double* source_centre,
                                     const double* target_centre, PlaneSums& sums) {
-  // Named locals: GCC keeps an array of accumulators in memory, storing it at every term.
-  // m<k><part>: product q_k(c) (c0 c0, c0 c1, c0 c2, c1 c1, c1 c2, c2 c2) times p(x) part.
-  __m512d m00 = _mm512_setzero_pd(), m01 = m00, m02 = m00, m10 = m00, m11 = m00, m12 = m00;
-  __m512d m20 = m00, m21 = m00, m22 = m00, m30 = m00, m31 = m00, m32 = m00;
-  __m512d m40 = m00, m41 = m00, m42 = m00, m50 = m00, m51 = m00, m52 = m00;
-  __m512d offset0 = m00, offset1 = m00, offset2 = m00, offset_square = m00;
   const __m256d source_half =
       _mm256_setr_pd(source_centre[0], source_centre[1], source_centre[2], -1.0);
   const __m256d target_half =
       _mm256_setr_pd(target_centre[0], target_centre[1], target_centre[2], 0.0);
   const __m512d source = halves(source_half, source_half);
   const __m512d target = halves(target_half, target_half);
-  for (std::ptrdiff_t i = 0; i < count; i += 2) {
-    const bool second = i + 1 < count;  // else the upper half has weight 0 and adds nothing
-    const double first_weight = weights == nullptr ? 1.0 : weights[i];
-    const double next_weight = !second ? 0.0 : weights == nullptr ? 1.0 : weights[i + 1];
-    const __m512d weight = halves(_mm256_set1_pd(first_weight), _mm256_set1_pd(next_weight));
-    const __m512d xt = _mm512_sub_pd(loadPair(x, i, count), source);
-    const __m512d c = loadPair(normals, i, count);
-    const __m512d wxt = _mm512_mul_pd(weight, xt);
-    const __m512d p0 = _mm512_mul_pd(permuteInHalves<0x00>(wxt), xt);
-    const __m512d p1 = _mm512_mul_pd(permuteInHalves<0x95>(wxt), permuteInHalves<0xB9>(xt));
-    const __m512d p2 = permuteInHalves<0xFE>(wxt);
-    const __m512d c0 = permuteInHalves<0x00>(c);
-    const __m512d c1 = permuteInHalves<0x55>(c);
-    const __m512d c2 = permuteInHalves<0xAA>(c);
-    addProducts(p0, p1, p2, _mm512_mul_pd(c0, c0), m00, m01, m02);
-    addProducts(p0, p1, p2, _mm512_mul_pd(c0, c1), m10, m11, m12);
-    addProducts(p0, p1, p2, _mm512_mul_pd(c0, c2), m20, m21, m22);
-    addProducts(p0, p1, p2, _mm512_mul_pd(c1, c1), m30, m31, m32);
-    addProducts(p0, p1, p2, _mm512_mul_pd(c1, c2), m40, m41, m42);
-    addProducts(p0, p1, p2, _mm512_mul_pd(c2, c2), m50, m51, m52);
-    // distance = c.y (c's lane 3 is 0), summed across each half and broadcast within it.
-    __m512d products_c_y = _mm512_mul_pd(c, _mm512_sub_pd(loadPair(y, i, count), target));
-    products_c_y = _mm512_add_pd(products_c_y, permuteInHalves<0xB1>(products_c_y));
-    const __m512d distance = _mm512_add_pd(products_c_y, permuteInHalves<0x4E>(products_c_y));
-    const __m512d offset = _mm512_mul_pd(distance, wxt);
-    offset0 = _mm512_fmadd_pd(offset, c0, offset0);
-    offset1 = _mm512_fmadd_pd(offset, c1, offset1);
-    offset2 = _mm512_fmadd_pd(offset, c2, offset2);
-    offset_square = _mm512_fmadd_pd(_mm512_mul_pd(weight, distance), distance, offset_square);
+  SumRegisters sum, error, block_sum;
+  setZero(sum);
+  setZero(error);
+  static_assert(kBlock % 2 == 0, "a pair of columns never straddles two blocks");
+  for (std::ptrdiff_t begin = 0; begin < count; begin += kBlock) {
+    // Named locals: GCC keeps an array of accumulators in memory, storing it at every term.
+    // m<k><part>: product q_k(c) (c0 c0, c0 c1, c0 c2, c1 c1, c1 c2, c2 c2) times p(x) part.
+    __m512d m00 = _mm512_setzero_pd(), m01 = m00, m02 = m00, m10 = m00, m11 = m00, m12 = m00;
+    __m512d m20 = m00, m21 = m00, m22 = m00, m30 = m00, m31 = m00, m32 = m00;
+    __m512d m40 = m00, m41 = m00, m42 = m00, m50 = m00, m51 = m00, m52 = m00;
+    __m512d offset0 = m00, offset1 = m00, offset2 = m00, offset_square = m00;
+    const std::ptrdiff_t end = std::min(count, begin + kBlock);
+    for (std::ptrdiff_t i = begin; i < end; i += 2) {
+      const bool second = i + 1 < count;  // else the upper half has weight 0 and adds nothing
+      const double first_weight = weights == nullptr ? 1.0 : weights[i];
+      const double next_weight = !second ? 0.0 : weights == nullptr ? 1.0 : weights[i + 1];
+      const __m512d weight = halves(_mm256_set1_pd(first_weight), _mm256_set1_pd(next_weight));
+      const __m512d xt = _mm512_sub_pd(loadPair(x, i, count), source);
+      const __m512d c = loadPair(normals, i, count);
+      const __m512d wxt = _mm512_mul_pd(weight, xt);
+      const __m512d p0 = _mm512_mul_pd(permuteInHalves<0x00>(wxt), xt);
+      const __m512d p1 = _mm512_mul_pd(permuteInHalves<0x95>(wxt), permuteInHalves<0xB9>(xt));
+      const __m512d p2 = permuteInHalves<0xFE>(wxt);
+      const __m512d c0 = permuteInHalves<0x00>(c);
+      const __m512d c1 = permuteInHalves<0x55>(c);
+      const __m512d c2 = permuteInHalves<0xAA>(c);
+      addProducts(p0, p1, p2, _mm512_mul_pd(c0, c0), m00, m01, m02);
+      addProducts(p0, p1, p2, _mm512_mul_pd(c0, c1), m10, m11, m12);
+      addProducts(p0, p1, p2, _mm512_mul_pd(c0, c2), m20, m21, m22);
+      addProducts(p0, p1, p2, _mm512_mul_pd(c1, c1), m30, m31, m32);
+      addProducts(p0, p1, p2, _mm512_mul_pd(c1, c2), m40, m41, m42);
+      addProducts(p0, p1, p2, _mm512_mul_pd(c2, c2), m50, m51, m52);
+      // distance = c.y (c's lane 3 is 0), summed across each half and broadcast within it.
+      __m512d products_c_y = _mm512_mul_pd(c, _mm512_sub_pd(loadPair(y, i, count), target));
+      products_c_y = _mm512_add_pd(products_c_y, permuteInHalves<0xB1>(products_c_y));
+      const __m512d distance = _mm512_add_pd(products_c_y, permuteInHalves<0x4E>(products_c_y));
+      const __m512d offset = _mm512_mul_pd(distance, wxt);
+      offset0 = _mm512_fmadd_pd(offset, c0, offset0);
+      offset1 = _mm512_fmadd_pd(offset, c1, offset1);
+      offset2 = _mm512_fmadd_pd(offset, c2, offset2);
+      offset_square = _mm512_fmadd_pd(_mm512_mul_pd(weight, distance), distance, offset_square);
+    }
+    const __m512d moments[6][3] = {{m00, m01, m02}, {m10, m11, m12}, {m20, m21, m22},
+                                   {m30, m31, m32}, {m40, m41, m42}, {m50, m51, m52}};
+    for (int k = 0; k < 6; ++k) {
+      for (int part = 0; part < 3; ++part)
+        block_sum.moments[k][part] = foldHalves(moments[k][part]);
+    }
+    block_sum.offsets[0] = foldHalves(offset0);
+    block_sum.offsets[1] = foldHalves(offset1);
+    block_sum.offsets[2] = foldHalves(offset2);
+    // Every lane of a half holds its sum.
+    block_sum.offset_square = _mm256_cvtsd_f64(foldHalves(offset_square));
+    addBlock(block_sum, sum, error);
   }
-  const __m512d moments[6][3] = {{m00, m01, m02}, {m10, m11, m12}, {m20, m21, m22},
-                                 {m30, m31, m32}, {m40, m41, m42}, {m50, m51, m52}};
-  __m256d folded_moments[6][3];
-  for (int k = 0; k < 6; ++k) {
-    for (int part = 0; part < 3; ++part) folded_moments[k][part] = foldHalves(moments[k][part]);
-  }
-  const __m256d folded_offsets[3] = {foldHalves(offset0), foldHalves(offset1), foldHalves(offset2)};
-  // Every lane of a half holds its sum.
-  addRegisters(folded_moments, folded_offsets, _mm256_cvtsd_f64(foldHalves(offset_square)), sums);
+  addRegisters(sum, error, sums);
 }
 
 #undef CERTREG_AVX512

@@ -13,11 +13,29 @@ namespace certreg::accumulation_kernels {
 // Sums laid out as QuadraticFormAccumulator's members (column-major): the 10 x 6 sum of
 // w p(x) q(c)^T, p(x) the upper triangle of x~ x~^T (x~ = [x; 1]) and q(c) that of c c^T, in
 // their order there; the 4 x 3 sum of w (c.y) x~ c^T; the sum of w (c.y)^2.
+// The kernels sum in double over blocks of kBlock columns and add each block's sums to the
+// batch's by Knuth's two-sum, keeping the rounding errors of those additions apart: the sums are
+// these plus their errors, and their rounding does not grow with the count.
 struct PlaneSums {
   double moments[60] = {};
   double offsets[12] = {};
   double offset_square = 0.0;
+  double moments_error[60] = {};
+  double offsets_error[12] = {};
+  double offset_square_error = 0.0;
 };
+
+// Columns a block.
+constexpr std::ptrdiff_t kBlock = 128;
+
+// sum + error += addend: sum the rounded sum, error the accumulated roundings (Knuth's two-sum;
+// exact in round-to-nearest without reassociation).
+inline void twoSum(double addend, double& sum, double& error) {
+  const double new_sum = sum + addend;
+  const double addend_part = new_sum - sum;
+  error += (sum - (new_sum - addend_part)) + (addend - addend_part);
+  sum = new_sum;
+}
 
 // One 3 x count array of doubles: column i at data + stride i.
 struct Columns3 {

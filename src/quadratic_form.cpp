@@ -55,9 +55,34 @@ void QuadraticFormAccumulator::addRankOne(const Eigen::Vector3d& x, const Eigen:
   const double w_distance = weight * distance;
   Eigen::Vector4d offset;
   offset << w_distance * x, w_distance;
-  rank_one_moments_.noalias() += upperProducts(x, weight) * cc.transpose();
-  offsets_.noalias() += offset * c.transpose();
-  offset_square_ += w_distance * distance;
+  block_.rank_one_moments.noalias() += upperProducts(x, weight) * cc.transpose();
+  block_.offsets.noalias() += offset * c.transpose();
+  block_.offset_square += w_distance * distance;
+  endTerm();
+}
+
+namespace {
+
+// sum + error += addend entry by entry (accumulation_kernels::twoSum).
+template <typename Matrix>
+void twoSum(const Matrix& addend, Matrix& sum, Matrix& error) {
+  const Matrix new_sum = sum + addend;
+  const Matrix addend_part = new_sum - sum;
+  error += (sum - (new_sum - addend_part)) + (addend - addend_part);
+  sum = new_sum;
+}
+
+}  // namespace
+
+void QuadraticFormAccumulator::endTerm() {
+  if (++block_terms_ < kBlockTerms) return;
+  twoSum(block_.rank_one_moments, total_.rank_one_moments, total_error_.rank_one_moments);
+  twoSum(block_.point_moments, total_.point_moments, total_error_.point_moments);
+  twoSum(block_.offsets, total_.offsets, total_error_.offsets);
+  accumulation_kernels::twoSum(block_.offset_square, total_.offset_square,
+                               total_error_.offset_square);
+  block_ = Sums<double>();
+  block_terms_ = 0;
 }
 
 void QuadraticFormAccumulator::addPointToPoint(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
@@ -66,9 +91,10 @@ void QuadraticFormAccumulator::addPointToPoint(const Eigen::Vector3d& x, const E
   const Eigen::Vector3d yc = y - target_centre_;
   Eigen::Vector4d wx;
   wx << weight * xc, weight;
-  point_moments_ += upperProducts(xc, weight);
-  offsets_.noalias() += wx * yc.transpose();
-  offset_square_ += weight * yc.squaredNorm();
+  block_.point_moments += upperProducts(xc, weight);
+  block_.offsets.noalias() += wx * yc.transpose();
+  block_.offset_square += weight * yc.squaredNorm();
+  endTerm();
   effective_count_ += weight > 0.0 ? 3 : 0;
 }
 
@@ -146,9 +172,16 @@ bool QuadraticFormAccumulator::addPointToPlanesSimd(
                                                          : accumulation_kernels::addPlanesAvx2;
   kernel(columnsOf(x), columnsOf(y), columnsOf(normals), weights, x.cols(), source_centre_.data(),
          target_centre_.data(), sums);
-  rank_one_moments_ += Eigen::Map<const Eigen::Matrix<double, 10, 6>>(sums.moments);
-  offsets_ += Eigen::Map<const Eigen::Matrix<double, 4, 3>>(sums.offsets);
-  offset_square_ += sums.offset_square;
+  using Moments = Eigen::Matrix<double, 10, 6>;
+  using Offsets = Eigen::Matrix<double, 4, 3>;
+  twoSum(Moments(Eigen::Map<const Moments>(sums.moments)), total_.rank_one_moments,
+         total_error_.rank_one_moments);
+  total_error_.rank_one_moments += Eigen::Map<const Moments>(sums.moments_error);
+  twoSum(Offsets(Eigen::Map<const Offsets>(sums.offsets)), total_.offsets, total_error_.offsets);
+  total_error_.offsets += Eigen::Map<const Offsets>(sums.offsets_error);
+  accumulation_kernels::twoSum(sums.offset_square, total_.offset_square,
+                               total_error_.offset_square);
+  total_error_.offset_square += sums.offset_square_error;
   for (Eigen::Index i = 0; i < x.cols(); ++i) {
     effective_count_ += (weights == nullptr || weights[i] > 0.0) ? 1 : 0;
   }
@@ -217,6 +250,14 @@ void QuadraticFormAccumulator::add(const Correspondence& c) {
 }
 
 QuadraticForm QuadraticFormAccumulator::form() const {
+  // The three parts of every sum added in long double, rounded to double once.
+  Sums<long double> sums;
+  for (const Sums<double>* part : {&total_, &total_error_, &block_}) {
+    sums.rank_one_moments += part->rank_one_moments.cast<long double>();
+    sums.point_moments += part->point_moments.cast<long double>();
+    sums.offsets += part->offsets.cast<long double>();
+    sums.offset_square += part->offset_square;
+  }
   // Entry 3 i + a of tau~ (i < 4, a < 3) multiplies x~_i in component a of R x + t - y.
   QuadraticForm result;
   for (int i = 0; i < 4; ++i) {
@@ -226,16 +267,17 @@ QuadraticForm QuadraticFormAccumulator::form() const {
         for (int b = 0; b < 3; ++b) {
           const int c_pair = kUpper3[a][b];
           result.M(3 * i + a, 3 * j + b) =
-              rank_one_moments_(x_pair, c_pair) + kIdentityUpper3[c_pair] * point_moments_(x_pair);
+              static_cast<double>(sums.rank_one_moments(x_pair, c_pair) +
+                                  kIdentityUpper3[c_pair] * sums.point_moments(x_pair));
         }
       }
     }
     for (int a = 0; a < 3; ++a) {
-      result.M(3 * i + a, 12) = -offsets_(i, a);
-      result.M(12, 3 * i + a) = -offsets_(i, a);
+      result.M(3 * i + a, 12) = -static_cast<double>(sums.offsets(i, a));
+      result.M(12, 3 * i + a) = result.M(3 * i + a, 12);
     }
   }
-  result.M(12, 12) = offset_square_;
+  result.M(12, 12) = static_cast<double>(sums.offset_square);
   result.source_centre = source_centre_;
   result.target_centre = target_centre_;
   result.effective_count = effective_count_;
@@ -300,9 +342,10 @@ MarginalForm marginalizeTranslation(const QuadraticForm& form, double tolerance)
       marginal.M_tr.cast<long double>().transpose() * X.cast<long double>();
   marginal.Q = (0.5L * (Q + Q.transpose())).cast<double>();
   // First order in the entries' rounding: dQ = dM_rr - dM_rt X - X^T dM_tr + X^T dM_tt X, each
-  // dM about eps times its block (4 eps, with the summation). An estimate, not a worst-case
-  // bound: forms with weights spread over 12 orders of magnitude can exceed it
-  // (docs/reliability.md); `certreg soak` checks certificates independently of it.
+  // dM about eps times its block (4 eps, with the summation, whose rounding the accumulator's
+  // blocks keep from growing with the count). An estimate, not a worst-case bound: measured
+  // against forms in long double it holds with a margin of 3 or more (docs/reliability.md);
+  // `certreg soak` checks certificates independently of it.
   const double norm_X = X.norm();
   marginal.rounding =
       4.0 * 4.0 * std::numeric_limits<double>::epsilon() *

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <cmath>
+#include <limits>
 #include <random>
 #include <stdexcept>
 
@@ -42,6 +44,77 @@ TEST(QuadraticForm, ReproducesSummedSquaredDistances) {
       EXPECT_NEAR(form.cost(R, t), direct, 1e-11 * direct);
     }
   }
+}
+
+// M of eq. 9 term by term in long double, N_i^T C_i N_i with the data centred as buildQuadraticForm
+// centres it.
+Eigen::Matrix<long double, 13, 13> formInLongDouble(const std::vector<Correspondence>& terms,
+                                                    const QuadraticForm& form) {
+  using Vector3ld = Eigen::Matrix<long double, 3, 1>;
+  using Matrix3ld = Eigen::Matrix<long double, 3, 3>;
+  Eigen::Matrix<long double, 13, 13> M = Eigen::Matrix<long double, 13, 13>::Zero();
+  for (const Correspondence& c : terms) {
+    const Vector3ld x = c.source_point.cast<long double>() - form.source_centre.cast<long double>();
+    const Vector3ld y = c.target_point.cast<long double>() - form.target_centre.cast<long double>();
+    const Vector3ld d = c.target_direction.cast<long double>();
+    Matrix3ld C = Matrix3ld::Identity();
+    if (c.type == PrimitiveType::kLine) C -= d * d.transpose() / d.squaredNorm();
+    if (c.type == PrimitiveType::kPlane) C = d * d.transpose() / d.squaredNorm();
+    Eigen::Matrix<long double, 3, 13> N = Eigen::Matrix<long double, 3, 13>::Zero();
+    for (int j = 0; j < 3; ++j) N.block<3, 3>(0, 3 * j) = x(j) * Matrix3ld::Identity();
+    N.block<3, 3>(0, 9).setIdentity();
+    N.col(12) = -y;
+    M += static_cast<long double>(c.weight) * N.transpose() * C * N;
+  }
+  return M;
+}
+
+// The largest |M_jk - exact M_jk| / sqrt(M_jj M_kk), in units of the double epsilon.
+double worstEntryError(const Matrix13d& M, const Eigen::Matrix<long double, 13, 13>& exact) {
+  long double worst = 0.0L;
+  for (int j = 0; j < 13; ++j) {
+    for (int k = 0; k < 13; ++k) {
+      worst = std::max(worst, std::abs(static_cast<long double>(M(j, k)) - exact(j, k)) /
+                                  std::sqrt(exact(j, j) * exact(k, k)));
+    }
+  }
+  return static_cast<double>(worst) / std::numeric_limits<double>::epsilon();
+}
+
+// Summed in double term by term, the entries' rounding grew about as the square root of the
+// count (64 eps over these 10^5 terms); summed in blocks added in long double, it stays at the
+// few eps that MarginalForm::rounding allows, for the term-by-term and the batch path.
+TEST(QuadraticForm, RoundingOfTheSumsDoesNotGrowWithTheCount) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> coordinate(-10.0, 10.0);
+  const Eigen::Index count = 100000;
+  Eigen::Matrix3Xd x(3, count), y(3, count), normals(3, count);
+  std::vector<Correspondence> mixed, planes;
+  for (Eigen::Index i = 0; i < count; ++i) {
+    x.col(i) = Eigen::Vector3d(coordinate(rng), coordinate(rng), coordinate(rng));
+    normals.col(i) = Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+    y.col(i) = x.col(i) + 0.01 * Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    planes.push_back(Correspondence::pointToPlane(x.col(i), y.col(i), normals.col(i)));
+    switch (i % 3) {
+      case 0:
+        mixed.push_back(Correspondence::pointToPoint(x.col(i), y.col(i), 2.0));
+        break;
+      case 1:
+        mixed.push_back(Correspondence::pointToLine(x.col(i), y.col(i), normals.col(i), 0.5));
+        break;
+      default:
+        mixed.push_back(planes.back());
+    }
+  }
+  const QuadraticForm by_term = buildQuadraticForm(mixed);
+  EXPECT_LE(worstEntryError(by_term.M, formInLongDouble(mixed, by_term)), 4.0);
+  const QuadraticForm planes_by_term = buildQuadraticForm(planes);
+  QuadraticFormAccumulator batch(planes_by_term.source_centre, planes_by_term.target_centre);
+  batch.addPointToPlanes(x, y, normals);
+  const Eigen::Matrix<long double, 13, 13> exact = formInLongDouble(planes, planes_by_term);
+  EXPECT_LE(worstEntryError(planes_by_term.M, exact), 4.0);
+  EXPECT_LE(worstEntryError(batch.form().M, exact), 4.0);
 }
 
 TEST(QuadraticForm, IsSymmetricPositiveSemidefinite) {

@@ -76,13 +76,28 @@ class QuadraticFormAccumulator {
                             const Eigen::Ref<const Eigen::Matrix3Xd>& normals,
                             const double* weights);
 
+  /// Sums over the terms, indexed by the upper triangles of x~ x~^T (10) and of c c^T (6).
+  template <typename Scalar>
+  struct Sums {
+    Eigen::Matrix<Scalar, 10, 6> rank_one_moments = Eigen::Matrix<Scalar, 10, 6>::Zero();
+    Eigen::Matrix<Scalar, 10, 1> point_moments = Eigen::Matrix<Scalar, 10, 1>::Zero();  // w x~ x~^T
+    Eigen::Matrix<Scalar, 4, 3> offsets = Eigen::Matrix<Scalar, 4, 3>::Zero();  // w x~ (C y)^T
+    Scalar offset_square = Scalar(0);                                           // w y^T C y
+  };
+  /// Terms a block. The block's sums are added to the total by Knuth's two-sum, their roundings
+  /// kept apart in total_error_, so that the sums' rounding does not grow with the number of
+  /// terms (summed in double one by one, it grows about as its square root: 215 eps of
+  /// sqrt(M_jj M_kk) over 10^6 terms, against 2 eps over 100).
+  static constexpr int kBlockTerms = 128;
+  /// Counts a term of the block, and adds the block to the total when it is full.
+  void endTerm();
+
   Eigen::Vector3d source_centre_;
   Eigen::Vector3d target_centre_;
-  // Sums over the terms, indexed by the upper triangles of x~ x~^T (10) and of c c^T (6):
-  Eigen::Matrix<double, 10, 6> rank_one_moments_ = Eigen::Matrix<double, 10, 6>::Zero();
-  Vector10d point_moments_ = Vector10d::Zero();                                // w x~ x~^T
-  Eigen::Matrix<double, 4, 3> offsets_ = Eigen::Matrix<double, 4, 3>::Zero();  // w x~ (C y)^T
-  double offset_square_ = 0.0;                                                 // w y^T C y
+  Sums<double> block_;        // of the latest block_terms_ terms
+  Sums<double> total_;        // of the blocks before, and of the batches
+  Sums<double> total_error_;  // the roundings of total_'s additions
+  int block_terms_ = 0;
   int effective_count_ = 0;
 };
 
