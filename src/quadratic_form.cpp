@@ -74,8 +74,7 @@ void twoSum(const Matrix& addend, Matrix& sum, Matrix& error) {
 
 }  // namespace
 
-void QuadraticFormAccumulator::endTerm() {
-  if (++block_terms_ < kBlockTerms) return;
+void QuadraticFormAccumulator::addBlockToTotal() {
   twoSum(block_.rank_one_moments, total_.rank_one_moments, total_error_.rank_one_moments);
   twoSum(block_.point_moments, total_.point_moments, total_error_.point_moments);
   twoSum(block_.offsets, total_.offsets, total_error_.offsets);

@@ -90,7 +90,10 @@ class QuadraticFormAccumulator {
   /// sqrt(M_jj M_kk) over 10^6 terms, against 2 eps over 100).
   static constexpr int kBlockTerms = 128;
   /// Counts a term of the block, and adds the block to the total when it is full.
-  void endTerm();
+  void endTerm() {
+    if (++block_terms_ == kBlockTerms) addBlockToTotal();
+  }
+  void addBlockToTotal();
 
   Eigen::Vector3d source_centre_;
   Eigen::Vector3d target_centre_;
