@@ -12,8 +12,6 @@ namespace certreg::accumulation_kernels {
 
 namespace {
 
-// A block's columns take 9 KB and their products 20 KB, in L1.
-
 // Column i of `count` in lanes 0 to 2 and 0 in lane 3, read without the memory past the last
 // column: a full load and a blend below it (lane 3 is then the next column's first entry), a
 // masked load for it.
@@ -363,8 +361,9 @@ CERTREG_AVX512 void addPlanesAvx512(Columns3 x, Columns3 y, Columns3 normals, co
     const __m512d moments[6][3] = {{m00, m01, m02}, {m10, m11, m12}, {m20, m21, m22},
                                    {m30, m31, m32}, {m40, m41, m42}, {m50, m51, m52}};
     for (int k = 0; k < 6; ++k) {
-      for (int part = 0; part < 3; ++part)
+      for (int part = 0; part < 3; ++part) {
         block_sum.moments[k][part] = foldHalves(moments[k][part]);
+      }
     }
     block_sum.offsets[0] = foldHalves(offset0);
     block_sum.offsets[1] = foldHalves(offset1);

@@ -25,14 +25,16 @@ struct PlaneSums {
   double offset_square_error = 0.0;
 };
 
-// Columns a block.
+// Columns a block: 9 KB, and their products 20 KB, in L1.
 constexpr std::ptrdiff_t kBlock = 128;
 
 // sum + error += addend: sum the rounded sum, error the accumulated roundings (Knuth's two-sum;
-// exact in round-to-nearest without reassociation).
-inline void twoSum(double addend, double& sum, double& error) {
-  const double new_sum = sum + addend;
-  const double addend_part = new_sum - sum;
+// exact in round-to-nearest without reassociation). For a double or, entry by entry, an Eigen
+// matrix.
+template <typename Value>
+void twoSum(const Value& addend, Value& sum, Value& error) {
+  const Value new_sum = sum + addend;
+  const Value addend_part = new_sum - sum;
   error += (sum - (new_sum - addend_part)) + (addend - addend_part);
   sum = new_sum;
 }

@@ -61,25 +61,16 @@ void QuadraticFormAccumulator::addRankOne(const Eigen::Vector3d& x, const Eigen:
   endTerm();
 }
 
-namespace {
-
-// sum + error += addend entry by entry (accumulation_kernels::twoSum).
-template <typename Matrix>
-void twoSum(const Matrix& addend, Matrix& sum, Matrix& error) {
-  const Matrix new_sum = sum + addend;
-  const Matrix addend_part = new_sum - sum;
-  error += (sum - (new_sum - addend_part)) + (addend - addend_part);
-  sum = new_sum;
+void QuadraticFormAccumulator::addToTotal(const Sums<double>& sums) {
+  using accumulation_kernels::twoSum;
+  twoSum(sums.rank_one_moments, total_.rank_one_moments, total_error_.rank_one_moments);
+  twoSum(sums.point_moments, total_.point_moments, total_error_.point_moments);
+  twoSum(sums.offsets, total_.offsets, total_error_.offsets);
+  twoSum(sums.offset_square, total_.offset_square, total_error_.offset_square);
 }
 
-}  // namespace
-
 void QuadraticFormAccumulator::addBlockToTotal() {
-  twoSum(block_.rank_one_moments, total_.rank_one_moments, total_error_.rank_one_moments);
-  twoSum(block_.point_moments, total_.point_moments, total_error_.point_moments);
-  twoSum(block_.offsets, total_.offsets, total_error_.offsets);
-  accumulation_kernels::twoSum(block_.offset_square, total_.offset_square,
-                               total_error_.offset_square);
+  addToTotal(block_);
   block_ = Sums<double>();
   block_terms_ = 0;
 }
@@ -173,13 +164,13 @@ bool QuadraticFormAccumulator::addPointToPlanesSimd(
          target_centre_.data(), sums);
   using Moments = Eigen::Matrix<double, 10, 6>;
   using Offsets = Eigen::Matrix<double, 4, 3>;
-  twoSum(Moments(Eigen::Map<const Moments>(sums.moments)), total_.rank_one_moments,
-         total_error_.rank_one_moments);
+  Sums<double> batch;
+  batch.rank_one_moments = Eigen::Map<const Moments>(sums.moments);
+  batch.offsets = Eigen::Map<const Offsets>(sums.offsets);
+  batch.offset_square = sums.offset_square;
+  addToTotal(batch);
   total_error_.rank_one_moments += Eigen::Map<const Moments>(sums.moments_error);
-  twoSum(Offsets(Eigen::Map<const Offsets>(sums.offsets)), total_.offsets, total_error_.offsets);
   total_error_.offsets += Eigen::Map<const Offsets>(sums.offsets_error);
-  accumulation_kernels::twoSum(sums.offset_square, total_.offset_square,
-                               total_error_.offset_square);
   total_error_.offset_square += sums.offset_square_error;
   for (Eigen::Index i = 0; i < x.cols(); ++i) {
     effective_count_ += (weights == nullptr || weights[i] > 0.0) ? 1 : 0;

@@ -94,6 +94,8 @@ class QuadraticFormAccumulator {
     if (++block_terms_ == kBlockTerms) addBlockToTotal();
   }
   void addBlockToTotal();
+  /// Adds `sums` to total_ by two-sum, the roundings to total_error_.
+  void addToTotal(const Sums<double>& sums);
 
   Eigen::Vector3d source_centre_;
   Eigen::Vector3d target_centre_;
