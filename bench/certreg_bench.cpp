@@ -170,11 +170,12 @@ void BM_SdpSolve_SDPA(benchmark::State& state) {
 BENCHMARK(BM_SdpSolve_SDPA)->Apply(sdpArgs);
 #endif
 
+// `count` correspondences (at least 9), a third of each kind, the points taking the remainder.
 std::vector<Correspondence> mixedCorrespondences(std::int64_t count) {
   std::mt19937_64 rng(7);
   SyntheticSettings settings;
   const int each = static_cast<int>(std::max<std::int64_t>(count / 3, 3));
-  settings.mix = {each, each, each};
+  settings.mix = {static_cast<int>(std::max<std::int64_t>(count - 2 * each, 3)), each, each};
   settings.sigma = 0.05;
   return generateProblem(settings, rng).correspondences;
 }
