@@ -285,6 +285,8 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
     RegistrationResult result = resultFor(form, settings_.relaxation);
     result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
     result.cost = form.cost(result.R_target_source, result.t_target_source);
+    result.lower_bound = 0.0;  // a sum of squares
+    result.relative_gap = result.cost > 0.0 ? 1.0 : 0.0;
     setStatus(result, RegistrationStatus::kDegenerate, std::move(reason));
     result.solve_time_us = elapsed_us();
     return result;

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <limits>
 
 #include "certreg/registration.hpp"
@@ -21,6 +22,10 @@ void expectInvalid(const std::vector<Correspondence>& correspondences, const std
   EXPECT_EQ(result.status, RegistrationStatus::kInvalidInput);
   EXPECT_EQ(result.message(), message);
   EXPECT_FALSE(result.certified());
+  // Nothing was evaluated: no cost, bound or gap that a caller could take for a measurement.
+  EXPECT_TRUE(std::isnan(result.cost));
+  EXPECT_TRUE(std::isnan(result.lower_bound));
+  EXPECT_TRUE(std::isnan(result.relative_gap));
 }
 
 TEST(BadInput, Empty) { expectInvalid({}, "no correspondences"); }

@@ -88,6 +88,9 @@ TEST(Cli, MalformedFileIsReportedAndTheOthersStillSolved) {
   nlohmann::json first = nlohmann::json::parse(line);
   EXPECT_EQ(first["status"], "invalid_input");
   EXPECT_EQ(first["error"], bad + ":2: 'point' takes 6 numbers and an optional weight, got 5");
+  for (const char* key : {"cost", "lower_bound", "relative_gap", "min_eigenvalue"}) {
+    EXPECT_TRUE(first[key].is_null()) << key << " of a file not solved: " << first[key];
+  }
   std::getline(lines, line);
   EXPECT_EQ(nlohmann::json::parse(line)["status"], "certified");
   std::getline(lines, line);

@@ -131,6 +131,13 @@ TEST(Registration, ParallelPlanesAreDegenerate) {
   const RegistrationResult result = solve(correspondences);
   EXPECT_EQ(result.status, RegistrationStatus::kDegenerate);
   EXPECT_EQ(result.message(), "translation not observable");
+  // The pose's own cost, the trivial bound of a sum of squares, and the gap between them.
+  EXPECT_NEAR(result.cost,
+              oracle::directCost(correspondences, result.R_target_source, result.t_target_source),
+              1e-12 * result.cost);
+  EXPECT_GT(result.cost, 0.0);
+  EXPECT_EQ(result.lower_bound, 0.0);
+  EXPECT_EQ(result.relative_gap, 1.0);
 }
 
 TEST(Registration, TiedMinimaAreDegenerateWhenTheSecondEigenvalueIsNotSmall) {

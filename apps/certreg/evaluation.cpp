@@ -139,6 +139,7 @@ RegistrationResult solveLocally(const std::vector<Correspondence>& correspondenc
   result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
   result.cost = form.cost(result.R_target_source, result.t_target_source);
   result.lower_bound = -std::numeric_limits<double>::infinity();
+  result.relative_gap = std::numeric_limits<double>::infinity();
   result.status = RegistrationStatus::kNotCertified;
   result.reason = "local method: no certificate";
   result.solve_time_us =

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -63,17 +64,20 @@ struct RegistrationSettings {
 
 /// Outcome of one registration. Costs, bounds and eigenvalues are in the caller's units.
 struct RegistrationResult {
+  static constexpr double kNotComputed = std::numeric_limits<double>::quiet_NaN();
+
   RegistrationStatus status = RegistrationStatus::kInvalidInput;
   RelaxationType relaxation = RelaxationType::kStrengthened;
   Eigen::Matrix3d R_target_source = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t_target_source = Eigen::Vector3d::Zero();
-  double cost = 0.0;               // f(R, t), the summed weighted squared distances
-  double lower_bound = 0.0;        // rigorous: f* >= lower_bound
-  double relative_gap = 0.0;       // (cost - lower_bound) / cost; 0 when both vanish
-  double min_eigenvalue = 0.0;     // of the dual matrix Z
-  double second_eigenvalue = 0.0;  // of Z; about zero when the rotation is not unique
-  int effective_count = 0;         // m_hat, eq. 18
-  int iterations = 0;              // interior-point iterations (of both SDP passes)
+  // NaN where not computed: all five for invalid input, the eigenvalues when no SDP was solved.
+  double cost = kNotComputed;               // f(R, t), the summed weighted squared distances
+  double lower_bound = kNotComputed;        // rigorous: f* >= lower_bound
+  double relative_gap = kNotComputed;       // (cost - lower_bound) / cost; 0 when both vanish
+  double min_eigenvalue = kNotComputed;     // of the dual matrix Z
+  double second_eigenvalue = kNotComputed;  // of Z; about zero when the rotation is not unique
+  int effective_count = 0;                  // m_hat, eq. 18
+  int iterations = 0;                       // interior-point iterations (of both SDP passes)
   SdpStatus sdp_status = SdpStatus::kNumericalFailure;
   double solve_time_us = 0.0;
   std::optional<std::size_t> offending_index;  // the correspondence an input error is about
