@@ -2,6 +2,8 @@
 
 #include <cerrno>
 #include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <istream>
@@ -76,14 +78,25 @@ CorrespondenceFile parseCorrespondences(std::istream& input) {
 }
 
 CorrespondenceFile readCorrespondenceFile(const std::string& path) {
+  CorrespondenceFile file;
+  std::error_code status;
+  if (std::filesystem::is_directory(path, status)) {
+    file.error = "cannot read file: it is a directory";
+    return file;
+  }
+  errno = 0;
   std::ifstream stream(path, std::ios::binary);
   if (!stream) {
-    CorrespondenceFile file;
-    file.error_line = 0;
     file.error = "cannot open file";
+    if (errno != 0) file.error += std::string(": ") + std::strerror(errno);
     return file;
   }
   return parseCorrespondences(stream);
+}
+
+std::string describeError(const std::string& path, const CorrespondenceFile& file) {
+  return path + (file.error_line ? ":" + std::to_string(*file.error_line) : std::string()) + ": " +
+         file.error;
 }
 
 void writeCorrespondences(std::ostream& output,

@@ -131,7 +131,9 @@ TEST(Cli, GeneratedProblemRecordsTheTruePoseAndSolvesToIt) {
 TEST(Cli, UnreadableFileAndBadOptions) {
   CliRun run = runCli("solve /nonexistent/x.txt");
   EXPECT_EQ(run.exit_code, 2);
-  EXPECT_NE(run.err.find("/nonexistent/x.txt:0: cannot open file"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("/nonexistent/x.txt: cannot open file: No such file or directory"),
+            std::string::npos)
+      << run.err;
   run = runCli("solve --relaxation nonsense /nonexistent/x.txt");
   EXPECT_EQ(run.exit_code, 2);
   run = runCli("");
@@ -244,7 +246,8 @@ TEST(Cli, EvalRejectsBadOptionsWithExitCode2) {
     EXPECT_FALSE(run.err.empty()) << arguments;
   }
   const CliRun run = runCli("eval subsets /nonexistent/file.txt");
-  EXPECT_NE(run.err.find("/nonexistent/file.txt:0: cannot open file"), std::string::npos);
+  EXPECT_NE(run.err.find("/nonexistent/file.txt: cannot open file: No such file or directory"),
+            std::string::npos);
 }
 
 #ifdef CERTREG_CLI_HAS_ICP

@@ -20,7 +20,7 @@ TEST(CorrespondenceFile, ParsesAllKindsWithCommentsBlankLinesAndCrlf) {
       "point 1 2 3 4 5 6\r\n"
       "  line 1 2 3 4 5 6 0 0 1 2.5   # trailing comment\n"
       "plane 1e-3 -2 3 4 5 6 0 1 0\n");
-  ASSERT_FALSE(file.error_line) << file.error;
+  ASSERT_TRUE(file.ok()) << file.error;
   ASSERT_EQ(file.correspondences.size(), 3u);
   EXPECT_EQ(file.line_numbers, (std::vector<int>{3, 4, 5}));
   EXPECT_EQ(file.correspondences[0].type, PrimitiveType::kPoint);
@@ -42,9 +42,18 @@ TEST(CorrespondenceFile, ReportsTheLineOfEachError) {
   file = parse("point 1 2 3 4 5 6x\n");
   EXPECT_EQ(file.error_line, 1);
   EXPECT_EQ(file.error, "not a number: '6x'");
-  file = readCorrespondenceFile("/nonexistent/file.txt");
-  EXPECT_EQ(file.error_line, 0);
-  EXPECT_EQ(file.error, "cannot open file");
+  EXPECT_EQ(describeError("f.txt", file), "f.txt:1: not a number: '6x'");
+}
+
+TEST(CorrespondenceFile, ReportsAFileThatCannotBeReadWithoutALine) {
+  CorrespondenceFile file = readCorrespondenceFile("/nonexistent/file.txt");
+  EXPECT_FALSE(file.ok());
+  EXPECT_FALSE(file.error_line);
+  EXPECT_EQ(describeError("/nonexistent/file.txt", file),
+            "/nonexistent/file.txt: cannot open file: No such file or directory");
+  file = readCorrespondenceFile(CERTREG_TEST_DATA_DIR);
+  EXPECT_FALSE(file.error_line);
+  EXPECT_EQ(file.error, "cannot read file: it is a directory");
 }
 
 TEST(CorrespondenceFile, WriteThenReadRoundTripsExactly) {
@@ -57,7 +66,7 @@ TEST(CorrespondenceFile, WriteThenReadRoundTripsExactly) {
   std::stringstream stream;
   writeCorrespondences(stream, written);
   const CorrespondenceFile file = parseCorrespondences(stream);
-  ASSERT_FALSE(file.error_line) << file.error;
+  ASSERT_TRUE(file.ok()) << file.error;
   ASSERT_EQ(file.correspondences.size(), written.size());
   for (std::size_t i = 0; i < written.size(); ++i) {
     EXPECT_EQ(file.correspondences[i].type, written[i].type);

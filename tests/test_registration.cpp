@@ -56,7 +56,7 @@ TEST(Registration, SpaceStationReachesTheReferenceOptimum) {
   const std::string path = std::string(CERTREG_SHARED_DATA_DIR) + "/space_station.txt";
   if (!std::ifstream(path)) GTEST_SKIP() << "shared data not found at " << path;
   const CorrespondenceFile file = readCorrespondenceFile(path);
-  ASSERT_FALSE(file.error_line);
+  ASSERT_TRUE(file.ok()) << file.error;
   ASSERT_EQ(file.correspondences.size(), 49u);
   Eigen::Matrix3d R_reference;
   R_reference << -0.99775967, 0.0668582, -0.00237206, -0.06687024, -0.99774695, 0.00542251,

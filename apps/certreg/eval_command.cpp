@@ -111,9 +111,7 @@ int runEval(const EvalOptions& options, bool subsets) {
   CorrespondenceFile file;
   if (subsets) {
     file = readCorrespondenceFile(options.file);
-    if (file.error_line) {
-      return fail(options.file + ":" + std::to_string(*file.error_line) + ": " + file.error);
-    }
+    if (!file.ok()) return fail(describeError(options.file, file));
     int total = 0;
     for (const Correspondence& c : file.correspondences) total += effectiveCount(c);
     for (const int m_hat : m_hats) {

@@ -58,8 +58,8 @@ int runSolve(const SolveOptions& options) {
     RegistrationResult result;
     result.relaxation = settings.relaxation;
     std::string error;
-    if (file.error_line) {
-      error = path + ":" + std::to_string(*file.error_line) + ": " + file.error;
+    if (!file.ok()) {
+      error = describeError(path, file);
     } else {
       result = registration.solve(file.correspondences);
       if (result.status == RegistrationStatus::kInvalidInput) {

@@ -18,12 +18,16 @@ struct CorrespondenceFile {
   std::vector<Correspondence> correspondences;
   std::vector<int> line_numbers;  // 1-based source line of each correspondence
   std::optional<int> error_line;  // set when the text is malformed
-  std::string error;              // the reason, without the location
+  std::string error;              // the reason, without the location; empty when read whole
+
+  bool ok() const { return error.empty(); }
 };
 
 CorrespondenceFile parseCorrespondences(std::istream& input);
-/// Reads a file; a file that cannot be opened is reported with error_line 0.
+/// Reads a file; one that cannot be opened or is a directory gets an error without a line.
 CorrespondenceFile readCorrespondenceFile(const std::string& path);
+/// "PATH:LINE: reason" for a malformed text, "PATH: reason" for a file that could not be read.
+std::string describeError(const std::string& path, const CorrespondenceFile& file);
 
 /// Writes correspondences in the format above (17 significant digits, weights when not 1).
 void writeCorrespondences(std::ostream& output, const std::vector<Correspondence>& correspondences);
