@@ -286,7 +286,8 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
     result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
     result.cost = form.cost(result.R_target_source, result.t_target_source);
     result.lower_bound = 0.0;  // a sum of squares
-    result.relative_gap = result.cost > 0.0 ? 1.0 : 0.0;
+    result.relative_gap =
+        result.cost == 0.0 ? 0.0 : (result.cost - result.lower_bound) / result.cost;
     setStatus(result, RegistrationStatus::kDegenerate, std::move(reason));
     result.solve_time_us = elapsed_us();
     return result;
