@@ -43,6 +43,7 @@ add_library(certreg
   src/accumulation_kernels.cpp
   src/so3.cpp
   src/registration.cpp
+  src/certificate.cpp
   src/correspondence_file.cpp
   src/synthetic.cpp
   src/scene.cpp

@@ -4,6 +4,7 @@
 #include <immintrin.h>
 
 #include <algorithm>
+#include <cmath>
 #endif
 
 namespace certreg::accumulation_kernels {
@@ -116,16 +117,18 @@ __attribute__((target("avx2,fma"))) inline void addMomentsBlock(
   third[2] = _mm256_zextpd128_pd256(m22);
 }
 
-// offsets[a] += w (c.y) x~ c_a and offset_square += w (c.y)^2 over the block's columns, with
+// offsets[a] += w (c.y) x~ c_a, offset_square += w (c.y)^2 and target_magnitude +=
+// w (sum_a |c_a y_a|)^2 over the block's columns, with
 // w x~ from the first pass and the sums in named registers as in addMomentsBlock; prefetches the
 // next block's columns.
 template <bool kWeighted>
 __attribute__((target("avx2,fma"))) inline void addOffsetsBlock(
     Columns3 x, Columns3 y, Columns3 normals, const double* weights, std::ptrdiff_t begin,
     std::ptrdiff_t end, std::ptrdiff_t count, const double* target_centre, const Products* block,
-    __m256d (&offsets)[3], double& offset_square) {
+    __m256d (&offsets)[3], double& offset_square, double& target_magnitude) {
   __m256d offset0 = offsets[0], offset1 = offsets[1], offset2 = offsets[2];
   double square = offset_square;
+  double magnitude_square = target_magnitude;
   const double t0 = target_centre[0], t1 = target_centre[1], t2 = target_centre[2];
   for (std::ptrdiff_t i = begin; i < end; ++i) {
     if (i + kBlock < count) {  // the next block's columns, one block ahead
@@ -136,18 +139,23 @@ __attribute__((target("avx2,fma"))) inline void addOffsetsBlock(
     const double* c = normals.address(i);
     // In scalars: about 8% of the kernel faster on Zen 1 than a 256-bit product and its sum.
     const double* target_point = y.address(i);
-    const double distance = c[0] * (target_point[0] - t0) + c[1] * (target_point[1] - t1) +
-                            c[2] * (target_point[2] - t2);
+    const double product0 = c[0] * (target_point[0] - t0);
+    const double product1 = c[1] * (target_point[1] - t1);
+    const double product2 = c[2] * (target_point[2] - t2);
+    const double distance = product0 + product1 + product2;
+    const double magnitude = std::abs(product0) + std::abs(product1) + std::abs(product2);
     const __m256d offset = _mm256_mul_pd(_mm256_set1_pd(distance), block[i - begin].weighted);
     offset0 = _mm256_fmadd_pd(offset, _mm256_broadcast_sd(c), offset0);
     offset1 = _mm256_fmadd_pd(offset, _mm256_broadcast_sd(c + 1), offset1);
     offset2 = _mm256_fmadd_pd(offset, _mm256_broadcast_sd(c + 2), offset2);
     square += kWeighted ? weights[i] * distance * distance : distance * distance;
+    magnitude_square += kWeighted ? weights[i] * magnitude * magnitude : magnitude * magnitude;
   }
   offsets[0] = offset0;
   offsets[1] = offset1;
   offsets[2] = offset2;
   offset_square = square;
+  target_magnitude = magnitude_square;
 }
 
 // A block's or a batch's sums in registers: moments[k] holds column k of the 10 x 6 moments in
@@ -156,6 +164,7 @@ struct SumRegisters {
   __m256d moments[6][3];
   __m256d offsets[3];
   double offset_square;
+  double target_magnitude;
 };
 
 __attribute__((target("avx2,fma"))) inline void setZero(SumRegisters& sums) {
@@ -164,6 +173,7 @@ __attribute__((target("avx2,fma"))) inline void setZero(SumRegisters& sums) {
   }
   for (__m256d& offset : sums.offsets) offset = _mm256_setzero_pd();
   sums.offset_square = 0.0;
+  sums.target_magnitude = 0.0;
 }
 
 // twoSum lane by lane.
@@ -187,6 +197,7 @@ __attribute__((target("avx2,fma"))) inline void addBlock(const SumRegisters& blo
   }
   for (int a = 0; a < 3; ++a) twoSumLanes(block.offsets[a], sum.offsets[a], error.offsets[a]);
   twoSum(block.offset_square, sum.offset_square, error.offset_square);
+  twoSum(block.target_magnitude, sum.target_magnitude, error.target_magnitude);
 }
 
 // Adds the batch's sums and errors in registers to `sums`.
@@ -214,6 +225,8 @@ __attribute__((target("avx2,fma"))) inline void addRegisters(const SumRegisters&
   }
   twoSum(sum.offset_square, sums.offset_square, sums.offset_square_error);
   sums.offset_square_error += error.offset_square;
+  twoSum(sum.target_magnitude, sums.target_magnitude, sums.target_magnitude_error);
+  sums.target_magnitude_error += error.target_magnitude;
 }
 
 // The sums stay in registers over a block of columns (term by term, the members are loaded and
@@ -241,7 +254,8 @@ __attribute__((target("avx2,fma"))) inline void addPlanesWeighted(
     addMomentsBlock<3, kWeighted>(x, normals, weights, begin, end, count, source, block, second_q,
                                   block_sum.moments);
     addOffsetsBlock<kWeighted>(x, y, normals, weights, begin, end, count, target_centre, block,
-                               block_sum.offsets, block_sum.offset_square);
+                               block_sum.offsets, block_sum.offset_square,
+                               block_sum.target_magnitude);
     addBlock(block_sum, sum, error);
   }
   addRegisters(sum, error, sums);
@@ -327,6 +341,7 @@ CERTREG_AVX512 void addPlanesAvx512(Columns3 x, Columns3 y, Columns3 normals, co
     __m512d m20 = m00, m21 = m00, m22 = m00, m30 = m00, m31 = m00, m32 = m00;
     __m512d m40 = m00, m41 = m00, m42 = m00, m50 = m00, m51 = m00, m52 = m00;
     __m512d offset0 = m00, offset1 = m00, offset2 = m00, offset_square = m00;
+    __m512d target_magnitude = m00;
     const std::ptrdiff_t end = std::min(count, begin + kBlock);
     for (std::ptrdiff_t i = begin; i < end; i += 2) {
       const bool second = i + 1 < count;  // else the upper half has weight 0 and adds nothing
@@ -350,13 +365,18 @@ CERTREG_AVX512 void addPlanesAvx512(Columns3 x, Columns3 y, Columns3 normals, co
       addProducts(p0, p1, p2, _mm512_mul_pd(c2, c2), m50, m51, m52);
       // distance = c.y (c's lane 3 is 0), summed across each half and broadcast within it.
       __m512d products_c_y = _mm512_mul_pd(c, _mm512_sub_pd(loadPair(y, i, count), target));
+      __m512d magnitudes = _mm512_abs_pd(products_c_y);
       products_c_y = _mm512_add_pd(products_c_y, permuteInHalves<0xB1>(products_c_y));
       const __m512d distance = _mm512_add_pd(products_c_y, permuteInHalves<0x4E>(products_c_y));
+      magnitudes = _mm512_add_pd(magnitudes, permuteInHalves<0xB1>(magnitudes));
+      const __m512d magnitude = _mm512_add_pd(magnitudes, permuteInHalves<0x4E>(magnitudes));
       const __m512d offset = _mm512_mul_pd(distance, wxt);
       offset0 = _mm512_fmadd_pd(offset, c0, offset0);
       offset1 = _mm512_fmadd_pd(offset, c1, offset1);
       offset2 = _mm512_fmadd_pd(offset, c2, offset2);
       offset_square = _mm512_fmadd_pd(_mm512_mul_pd(weight, distance), distance, offset_square);
+      target_magnitude =
+          _mm512_fmadd_pd(_mm512_mul_pd(weight, magnitude), magnitude, target_magnitude);
     }
     const __m512d moments[6][3] = {{m00, m01, m02}, {m10, m11, m12}, {m20, m21, m22},
                                    {m30, m31, m32}, {m40, m41, m42}, {m50, m51, m52}};
@@ -370,6 +390,7 @@ CERTREG_AVX512 void addPlanesAvx512(Columns3 x, Columns3 y, Columns3 normals, co
     block_sum.offsets[2] = foldHalves(offset2);
     // Every lane of a half holds its sum.
     block_sum.offset_square = _mm256_cvtsd_f64(foldHalves(offset_square));
+    block_sum.target_magnitude = _mm256_cvtsd_f64(foldHalves(target_magnitude));
     addBlock(block_sum, sum, error);
   }
   addRegisters(sum, error, sums);

@@ -12,7 +12,8 @@ namespace certreg::accumulation_kernels {
 
 // Sums laid out as QuadraticFormAccumulator's members (column-major): the 10 x 6 sum of
 // w p(x) q(c)^T, p(x) the upper triangle of x~ x~^T (x~ = [x; 1]) and q(c) that of c c^T, in
-// their order there; the 4 x 3 sum of w (c.y) x~ c^T; the sum of w (c.y)^2.
+// their order there; the 4 x 3 sum of w (c.y) x~ c^T; the sum of w (c.y)^2; the sum of
+// w (|c0 y0| + |c1 y1| + |c2 y2|)^2, the magnitude that bounds the rounding of c.y.
 // The kernels sum in double over blocks of kBlock columns and add each block's sums to the
 // batch's by Knuth's two-sum, keeping the rounding errors of those additions apart: the sums are
 // these plus their errors, and their rounding does not grow with the count.
@@ -20,9 +21,11 @@ struct PlaneSums {
   double moments[60] = {};
   double offsets[12] = {};
   double offset_square = 0.0;
+  double target_magnitude = 0.0;
   double moments_error[60] = {};
   double offsets_error[12] = {};
   double offset_square_error = 0.0;
+  double target_magnitude_error = 0.0;
 };
 
 // Columns a block: 9 KB, and their products 20 KB, in L1.

@@ -3,11 +3,13 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 
 #include "accumulation_kernels.hpp"
+#include "rounding.hpp"
 
 namespace certreg {
 
@@ -58,7 +60,17 @@ void QuadraticFormAccumulator::addRankOne(const Eigen::Vector3d& x, const Eigen:
   block_.rank_one_moments.noalias() += upperProducts(x, weight) * cc.transpose();
   block_.offsets.noalias() += offset * c.transpose();
   block_.offset_square += w_distance * distance;
+  const double magnitude = (c.cwiseAbs().cwiseProduct(y.cwiseAbs())).sum();
+  block_.target_magnitude += weight * magnitude * magnitude;
   endTerm();
+}
+
+void QuadraticFormAccumulator::addMetricError(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
+                                              double rho_weight) {
+  const double y_norm_1 = y.lpNorm<1>();
+  block_.metric_error.head<3>() += rho_weight * x.cwiseAbs2();
+  block_.metric_error(3) += rho_weight;
+  block_.metric_error(4) += rho_weight * y_norm_1 * y_norm_1;
 }
 
 void QuadraticFormAccumulator::addToTotal(const Sums<double>& sums) {
@@ -67,9 +79,13 @@ void QuadraticFormAccumulator::addToTotal(const Sums<double>& sums) {
   twoSum(sums.point_moments, total_.point_moments, total_error_.point_moments);
   twoSum(sums.offsets, total_.offsets, total_error_.offsets);
   twoSum(sums.offset_square, total_.offset_square, total_error_.offset_square);
+  twoSum(sums.target_magnitude, total_.target_magnitude, total_error_.target_magnitude);
+  twoSum(sums.metric_error, total_.metric_error, total_error_.metric_error);
+  ++additions_;
 }
 
 void QuadraticFormAccumulator::addBlockToTotal() {
+  longest_block_ = std::max(longest_block_, block_terms_);
   addToTotal(block_);
   block_ = Sums<double>();
   block_terms_ = 0;
@@ -84,6 +100,7 @@ void QuadraticFormAccumulator::addPointToPoint(const Eigen::Vector3d& x, const E
   block_.point_moments += upperProducts(xc, weight);
   block_.offsets.noalias() += wx * yc.transpose();
   block_.offset_square += weight * yc.squaredNorm();
+  block_.target_magnitude += weight * yc.squaredNorm();
   endTerm();
   effective_count_ += weight > 0.0 ? 3 : 0;
 }
@@ -98,6 +115,9 @@ void QuadraticFormAccumulator::addPointToLine(const Eigen::Vector3d& x, const Ei
   const Eigen::Vector3d yc = y - target_centre_;
   addRankOne(xc, yc, e1, weight);
   addRankOne(xc, yc, e2, weight);
+  static const double kLineBasisError =
+      static_cast<double>(rounding::gamma<double>(rounding::kLineBasisRoundings));
+  addMetricError(xc, yc, kLineBasisError * weight);
   effective_count_ += weight > 0.0 ? 2 : 0;
 }
 
@@ -168,10 +188,16 @@ bool QuadraticFormAccumulator::addPointToPlanesSimd(
   batch.rank_one_moments = Eigen::Map<const Moments>(sums.moments);
   batch.offsets = Eigen::Map<const Offsets>(sums.offsets);
   batch.offset_square = sums.offset_square;
+  batch.target_magnitude = sums.target_magnitude;
   addToTotal(batch);
   total_error_.rank_one_moments += Eigen::Map<const Moments>(sums.moments_error);
   total_error_.offsets += Eigen::Map<const Offsets>(sums.offsets_error);
   total_error_.offset_square += sums.offset_square_error;
+  total_error_.target_magnitude += sums.target_magnitude_error;
+  additions_ += (x.cols() + accumulation_kernels::kBlock - 1) / accumulation_kernels::kBlock;
+  longest_block_ =
+      std::max(longest_block_,
+               static_cast<int>(std::min<Eigen::Index>(x.cols(), accumulation_kernels::kBlock)));
   for (Eigen::Index i = 0; i < x.cols(); ++i) {
     effective_count_ += (weights == nullptr || weights[i] > 0.0) ? 1 : 0;
   }
@@ -213,12 +239,23 @@ void QuadraticFormAccumulator::addWithInformation(const Eigen::Vector3d& x,
   const double largest = eigen.eigenvalues()(2);
   const Eigen::Vector3d xc = x - source_centre_;
   const Eigen::Vector3d yc = y - target_centre_;
+  // The metric the rank-one terms sum, against the given one in long double: its largest entry,
+  // with that evaluation's rounding, bounds the eigendecomposition's error (docs/certificate.md).
+  Eigen::Matrix<long double, 3, 3> residual = information.cast<long double>();
+  long double magnitude = information.cwiseAbs().maxCoeff();
   for (int k = 0; k < 3; ++k) {
     const double lambda = eigen.eigenvalues()(k);
     if (!(lambda > 0.0)) continue;
-    addRankOne(xc, yc, eigen.eigenvectors().col(k), weight * lambda);
+    const Eigen::Vector3d v = eigen.eigenvectors().col(k);
+    addRankOne(xc, yc, v, weight * lambda);
+    residual -= static_cast<long double>(lambda) *
+                (v.cast<long double>() * v.cast<long double>().transpose());
+    magnitude += lambda;
     effective_count_ += (weight > 0.0 && lambda > 1e-12 * largest) ? 1 : 0;
   }
+  const long double rho =
+      residual.cwiseAbs().maxCoeff() + rounding::gamma<long double>(8) * magnitude;
+  addMetricError(xc, yc, static_cast<double>(rounding::roundedUp(rho)) * weight);
 }
 
 void QuadraticFormAccumulator::add(const Correspondence& c) {
@@ -239,6 +276,42 @@ void QuadraticFormAccumulator::add(const Correspondence& c) {
   }
 }
 
+namespace {
+
+// The worst-case bound on the form's rounding (docs/certificate.md, step 1), from the computed
+// diagonal of M (the magnitudes h_j^2 of its rank-one terms, for j < 12), the sums of the
+// corner's and of the metrics' magnitudes, and the number of additions to the total.
+FormErrorBound formErrorBound(const Matrix13d& M, long double target_magnitude,
+                              const Eigen::Matrix<long double, 5, 1>& metric_error,
+                              std::int64_t additions, int longest_block) {
+  using rounding::gamma;
+  using rounding::roundedUp;
+  using rounding::unitRoundoff;
+  const long double u = unitRoundoff<double>();
+  const long double blocks = static_cast<long double>(additions) + 4.0L;
+  // Each term's roundings and a block's sum of n terms in any order (Higham eq. 4.4,
+  // gamma_(n-1)), the two-sum's error terms summed in double, the parts added in long double,
+  // and the final rounding to double.
+  const long double relative =
+      gamma<double>(std::max(longest_block - 1, 0) + rounding::kTermRoundings) +
+      2.0L * blocks * blocks * u * u + 8.0L * unitRoundoff<long double>() + 2.0L * u;
+  // The computed sums of non-negative terms are at least (1 - relative) times the exact ones.
+  const long double exact_per_computed = 1.0L / (1.0L - relative);
+  FormErrorBound bound;
+  bound.relative = static_cast<double>(roundedUp(relative));
+  for (int j = 0; j < 13; ++j) {
+    const long double magnitude = j < 12 ? static_cast<long double>(M(j, j)) : target_magnitude;
+    const long double metric = metric_error(j < 12 ? j / 3 : 4);
+    bound.h(j) =
+        static_cast<double>(roundedUp(std::sqrt(std::max(magnitude, 0.0L) * exact_per_computed)));
+    bound.b(j) =
+        static_cast<double>(roundedUp(std::sqrt(std::max(metric, 0.0L) * exact_per_computed)));
+  }
+  return bound;
+}
+
+}  // namespace
+
 QuadraticForm QuadraticFormAccumulator::form() const {
   // The three parts of every sum added in long double, rounded to double once.
   Sums<long double> sums;
@@ -247,6 +320,8 @@ QuadraticForm QuadraticFormAccumulator::form() const {
     sums.point_moments += part->point_moments.cast<long double>();
     sums.offsets += part->offsets.cast<long double>();
     sums.offset_square += part->offset_square;
+    sums.target_magnitude += part->target_magnitude;
+    sums.metric_error += part->metric_error.cast<long double>();
   }
   // Entry 3 i + a of tau~ (i < 4, a < 3) multiplies x~_i in component a of R x + t - y.
   QuadraticForm result;
@@ -271,20 +346,22 @@ QuadraticForm QuadraticFormAccumulator::form() const {
   result.source_centre = source_centre_;
   result.target_centre = target_centre_;
   result.effective_count = effective_count_;
+  result.error = formErrorBound(result.M, sums.target_magnitude, sums.metric_error, additions_,
+                                std::max(longest_block_, block_terms_));
   return result;
 }
 
 void centroids(const std::vector<Correspondence>& correspondences, Eigen::Vector3d& source_centroid,
                Eigen::Vector3d& target_centroid) {
-  // Running means: no intermediate sum can overflow.
+  // Each term divided by the count first: no partial sum exceeds the largest |coordinate|, so
+  // none overflows.
   source_centroid.setZero();
   target_centroid.setZero();
-  double count = 0.0;
+  if (correspondences.empty()) return;
+  const double inverse_count = 1.0 / static_cast<double>(correspondences.size());
   for (const Correspondence& c : correspondences) {
-    count += 1.0;
-    const double step = 1.0 / count;
-    source_centroid += step * (c.source_point - source_centroid);
-    target_centroid += step * (c.target_point - target_centroid);
+    source_centroid += inverse_count * c.source_point;
+    target_centroid += inverse_count * c.target_point;
   }
 }
 
@@ -315,6 +392,7 @@ MarginalForm marginalizeTranslation(const QuadraticForm& form, double tolerance)
   const Eigen::Vector3d eigenvalues =
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(marginal.M_tt, Eigen::EigenvaluesOnly)
           .eigenvalues();
+  marginal.M_tt_eigenvalues = eigenvalues;
   marginal.translation_observable =
       eigenvalues(2) > 0.0 && eigenvalues(0) > tolerance * eigenvalues(2);
   if (!marginal.translation_observable) return marginal;
@@ -324,22 +402,14 @@ MarginalForm marginalizeTranslation(const QuadraticForm& form, double tolerance)
   Eigen::Matrix<double, 3, 10> X = llt.solve(marginal.M_tr);
   const Eigen::Matrix<double, 3, 10> residual =
       (marginal.M_tr.cast<long double>() -
-       marginal.M_tt.cast<long double>() * X.cast<long double>())
+       marginal.M_tt.cast<long double>().lazyProduct(X.cast<long double>()))
           .cast<double>();
   X += llt.solve(residual);
   const Eigen::Matrix<long double, 10, 10> Q =
       M_rr.cast<long double>() -
-      marginal.M_tr.cast<long double>().transpose() * X.cast<long double>();
+      marginal.M_tr.cast<long double>().transpose().lazyProduct(X.cast<long double>());
   marginal.Q = (0.5L * (Q + Q.transpose())).cast<double>();
-  // First order in the entries' rounding: dQ = dM_rr - dM_rt X - X^T dM_tr + X^T dM_tt X, each
-  // dM about eps times its block (4 eps, with the summation, whose rounding the accumulator's
-  // blocks keep from growing with the count). An estimate, not a worst-case bound: measured
-  // against forms in long double it holds with a margin of 3 or more (docs/reliability.md);
-  // `certreg soak` checks certificates independently of it.
-  const double norm_X = X.norm();
-  marginal.rounding =
-      4.0 * 4.0 * std::numeric_limits<double>::epsilon() *
-      (M_rr.norm() + 2.0 * marginal.M_tr.norm() * norm_X + marginal.M_tt.norm() * norm_X * norm_X);
+  marginal.X = X;
   return marginal;
 }
 

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 
+#include "certificate.hpp"
 #include "certreg/so3.hpp"
 
 namespace certreg {
@@ -24,6 +25,18 @@ const char* toString(RegistrationStatus status) {
       return "invalid_input";
     case RegistrationStatus::kSolverFailed:
       return "solver_failed";
+  }
+  return "unknown";
+}
+
+const char* toString(CertifiedBy certified_by) {
+  switch (certified_by) {
+    case CertifiedBy::kNone:
+      return "none";
+    case CertifiedBy::kRelativeGap:
+      return "relative";
+    case CertifiedBy::kAbsoluteFloor:
+      return "absolute_floor";
   }
   return "unknown";
 }
@@ -92,18 +105,18 @@ std::optional<Eigen::Matrix3d> dehomogenise(const Vector10d& v) {
 
 using Matrix10ld = Eigen::Matrix<long double, 10, 10>;
 
+// The bound gamma + 4 min(0, lambda_min(Z)) of some multipliers y, estimated: f(R) = gamma +
+// r~^T Z r~ for every rotation, since ||r~||^2 = 4 (notes sec. 3); Z formed in extended
+// precision, its spectrum computed in double. It ranks candidates; the certificate proves its
+// own bound from the chosen y (provedLowerBound).
 struct Bound {
   long double value = -std::numeric_limits<long double>::infinity();
   long double min_eigenvalue = 0.0L;
   long double second_eigenvalue = 0.0L;
+  Eigen::VectorXd y;
 };
 
-// f(R) = gamma + r~^T Z r~ >= gamma + 4 min(0, lambda_min(Z)) for every rotation, since
-// ||r~||^2 = 4 (notes sec. 3). Z is formed and its spectrum computed in extended precision, and
-// lambda_min is lowered by a bound on the eigensolver's backward error. The bound holds for the
-// computed Q; for the exact problem it is lower by Q's rounding, which is subtracted.
-Bound lowerBound(const Matrix10d& Q, long double rounding, const SdpProblem& problem,
-                 const Eigen::VectorXd& y) {
+Bound estimatedBound(const Matrix10d& Q, const SdpProblem& problem, const Eigen::VectorXd& y) {
   Matrix10ld Z = Q.cast<long double>();
   for (std::size_t k = 0; k < problem.A.size(); ++k) {
     const long double yk = y(static_cast<Eigen::Index>(k));
@@ -112,14 +125,13 @@ Bound lowerBound(const Matrix10d& Q, long double rounding, const SdpProblem& pro
       if (e.row != e.col) Z(e.col, e.row) -= yk * e.value;
     }
   }
-  const long double gamma = y(y.size() - 1);
   // The homogenisation constraint was subtracted above as -gamma e10 e10^T.
-  const Eigen::SelfAdjointEigenSolver<Matrix10ld> eigen(Z, Eigen::EigenvaluesOnly);
-  const long double margin = 16.0L * 10.0L * std::numeric_limits<long double>::epsilon() * Z.norm();
+  const Eigen::SelfAdjointEigenSolver<Matrix10d> eigen(Z.cast<double>(), Eigen::EigenvaluesOnly);
   Bound bound;
   bound.min_eigenvalue = eigen.eigenvalues()(0);
   bound.second_eigenvalue = eigen.eigenvalues()(1);
-  bound.value = gamma + 4.0L * std::min(0.0L, bound.min_eigenvalue - margin) - rounding;
+  bound.value = y(y.size() - 1) + 4.0L * std::min(0.0L, bound.min_eigenvalue);
+  bound.y = y;
   return bound;
 }
 
@@ -247,14 +259,23 @@ RegistrationResult Registration::solve(const std::vector<Correspondence>& corres
     result.reason = "no correspondences";
     return result;
   }
+  // Validation and the centroids (as centroids() computes them) in one pass over the data.
+  Eigen::Vector3d source_centroid = Eigen::Vector3d::Zero();
+  Eigen::Vector3d target_centroid = Eigen::Vector3d::Zero();
+  const double inverse_count = 1.0 / static_cast<double>(correspondences.size());
   for (std::size_t i = 0; i < correspondences.size(); ++i) {
-    if (const auto problem = validateCorrespondence(correspondences[i])) {
+    const Correspondence& c = correspondences[i];
+    if (const auto problem = validateCorrespondence(c)) {
       result.offending_index = i;
       result.reason = *problem;
       return result;
     }
+    source_centroid += inverse_count * c.source_point;
+    target_centroid += inverse_count * c.target_point;
   }
-  return solve(buildQuadraticForm(correspondences));
+  QuadraticFormAccumulator accumulator(source_centroid, target_centroid);
+  for (const Correspondence& c : correspondences) accumulator.add(c);
+  return solve(accumulator.form());
 }
 
 RegistrationResult Registration::solve(const QuadraticForm& form) {
@@ -286,8 +307,8 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
     result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
     result.cost = form.cost(result.R_target_source, result.t_target_source);
     result.lower_bound = 0.0;  // a sum of squares
-    result.relative_gap =
-        result.cost == 0.0 ? 0.0 : (result.cost - result.lower_bound) / result.cost;
+    result.absolute_gap = result.cost - result.lower_bound;
+    result.relative_gap = result.cost == 0.0 ? 0.0 : result.absolute_gap / result.cost;
     setStatus(result, RegistrationStatus::kDegenerate, std::move(reason));
     result.solve_time_us = elapsed_us();
     return result;
@@ -365,9 +386,7 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
       result.R_target_source = R;
     }
   };
-  // The certificate for the current rotation (notes sec. 3): the bound from the multipliers
-  // polished for it.
-  const long double rounding = static_cast<long double>(marginal.rounding / scale);
+  // The bound for the current rotation (notes sec. 3), from the multipliers polished for it.
   auto polishedBound = [&] {
     Bound polished_bound;
     if (!have_multipliers) return polished_bound;
@@ -380,7 +399,7 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
       if (u.norm() > 0.5) near_null.push_back(u.normalized());
     }
     const Eigen::VectorXd polished = polishMultipliers(Q, problem, solution.y, r, near_null);
-    if (polished.allFinite()) polished_bound = lowerBound(Q, rounding, problem, polished);
+    if (polished.allFinite()) polished_bound = estimatedBound(Q, problem, polished);
     return polished_bound;
   };
   auto certifies = [&](const Bound& candidate_bound) {
@@ -408,7 +427,7 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
     }
     bound = polishedBound();
     if (have_multipliers) {
-      const Bound solver_bound = lowerBound(Q, rounding, problem, solution.y);
+      const Bound solver_bound = estimatedBound(Q, problem, solution.y);
       if (solver_bound.value > bound.value) bound = solver_bound;
     }
   }
@@ -442,21 +461,18 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
       break;
     }
   }
-  result.cost = static_cast<double>(cost) * scale;
-  // f* <= cost always, so clamping a bound that rounding lifted above the cost keeps it valid.
-  result.lower_bound = static_cast<double>(std::min(bound.value, cost)) * scale;
   result.min_eigenvalue = static_cast<double>(bound.min_eigenvalue) * scale;
   result.second_eigenvalue = static_cast<double>(bound.second_eigenvalue) * scale;
-  const long double gap = cost - bound.value;
-  result.relative_gap = cost > 0.0L ? static_cast<double>(std::max(gap, 0.0L) / cost)
-                                    : (gap > 0.0L ? std::numeric_limits<double>::infinity() : 0.0);
+  result.cost = static_cast<double>(cost) * scale;
+  certify(form, marginal, problem, bound.y, scale, bound.min_eigenvalue, result);
   if (!rotation_unique) {
+    result.certified_by = CertifiedBy::kNone;
     return finish(RegistrationStatus::kDegenerate,
                   second_null_direction
                       ? "rotation not unique: second eigenvalue of Z is about zero"
                       : "rotation not unique: a distinct rotation reaches the same cost");
   }
-  if (certifies(bound)) return finish(RegistrationStatus::kCertified, "");
+  if (result.certified_by != CertifiedBy::kNone) return finish(RegistrationStatus::kCertified, "");
   const bool solver_failed = solution.status == SdpStatus::kNumericalFailure ||
                              solution.status == SdpStatus::kPrimalInfeasible ||
                              solution.status == SdpStatus::kDualInfeasible;
@@ -467,6 +483,35 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
   return finish(RegistrationStatus::kNotCertified,
                 "relaxation not tight: the lower bound leaves a relative gap of " +
                     std::to_string(result.relative_gap));
+}
+
+void Registration::certify(const QuadraticForm& form, const MarginalForm& marginal,
+                           const SdpProblem& problem, const Eigen::VectorXd& y, double scale,
+                           long double min_eigenvalue, RegistrationResult& result) const {
+  // The proved bounds (docs/certificate.md): an upper bound on the pose's exact cost and a lower
+  // bound on f* from the multipliers in M's units; any multipliers give a valid bound.
+  const long double upper =
+      provedCostUpperBound(form, result.R_target_source, result.t_target_source);
+  long double lower = -std::numeric_limits<long double>::infinity();
+  if (y.size() == static_cast<Eigen::Index>(problem.A.size()) && y.allFinite()) {
+    const Eigen::VectorXd y_scaled = y * scale;
+    lower = provedLowerBound(form, marginal, problem.A, y_scaled,
+                             std::max(0.0L, -min_eigenvalue) * static_cast<long double>(scale));
+  }
+  // f* <= the pose's cost, so a lower bound clamped to the computed cost stays valid.
+  lower = std::min({lower, upper, static_cast<long double>(result.cost)});
+  const long double gap = upper - lower;
+  result.lower_bound = static_cast<double>(lower);
+  result.absolute_gap = static_cast<double>(gap);
+  result.relative_gap = upper > 0.0L ? static_cast<double>(gap / upper)
+                                     : (gap > 0.0L ? std::numeric_limits<double>::infinity() : 0.0);
+  result.certified_by = CertifiedBy::kNone;
+  if (!std::isfinite(static_cast<double>(gap))) return;
+  if (gap <= settings_.certify_relative_gap * upper) {
+    result.certified_by = CertifiedBy::kRelativeGap;
+  } else if (gap <= settings_.certify_absolute_gap * static_cast<long double>(scale)) {
+    result.certified_by = CertifiedBy::kAbsoluteFloor;
+  }
 }
 
 std::optional<Eigen::Matrix3d> linearRotation(const Matrix10d& Q) {

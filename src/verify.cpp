@@ -47,10 +47,10 @@ CertificateCheck checkCertificate(const std::vector<Correspondence>& corresponde
   const QuadraticForm form = buildQuadraticForm(correspondences);
   const MarginalForm marginal = marginalizeTranslation(form, settings.translation_tolerance);
   const long double eps = std::numeric_limits<double>::epsilon();
-  // The reported cost, like the bound, is computed from the rounded form: it may be off by the
-  // form's rounding allowance (MarginalForm::rounding) as well.
+  // The reported cost and bound are proved for the exact problem (docs/certificate.md), so
+  // beyond the certificate's gap only the rounding of this check and of the data remain.
   check.tolerance = settings.certify_relative_gap * check.direct_cost +
-                    settings.certify_absolute_gap * marginal.Q.norm() + marginal.rounding +
+                    settings.certify_absolute_gap * marginal.Q.norm() +
                     64.0L * eps * std::sqrt(magnitude * check.direct_cost) +
                     64.0L * eps * eps * magnitude;
   check.bound_holds = check.pose_valid && std::isfinite(static_cast<double>(check.direct_cost)) &&

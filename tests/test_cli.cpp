@@ -71,6 +71,13 @@ TEST(Cli, SolveJsonCertifiesTheSpaceStationOptimum) {
     EXPECT_TRUE(result.contains(key)) << key;
   }
   EXPECT_FALSE(result.contains("error"));
+  // The proved gap covers the computed one, and is within 1e-8 of the cost (1.4e-9 measured:
+  // the proof's resolution on this problem, above 1e-9, so that the absolute floor decides).
+  const std::set<std::string> tests = {"relative", "absolute_floor"};
+  EXPECT_EQ(tests.count(result["certified_by"].get<std::string>()), 1u) << result["certified_by"];
+  const double absolute_gap = result["absolute_gap"].get<double>();
+  EXPECT_GE(absolute_gap, result["cost"].get<double>() - result["lower_bound"].get<double>());
+  EXPECT_LE(absolute_gap, 1e-8 * result["cost"].get<double>());
 }
 
 TEST(Cli, MalformedFileIsReportedAndTheOthersStillSolved) {
@@ -88,9 +95,11 @@ TEST(Cli, MalformedFileIsReportedAndTheOthersStillSolved) {
   nlohmann::json first = nlohmann::json::parse(line);
   EXPECT_EQ(first["status"], "invalid_input");
   EXPECT_EQ(first["error"], bad + ":2: 'point' takes 6 numbers and an optional weight, got 5");
-  for (const char* key : {"cost", "lower_bound", "relative_gap", "min_eigenvalue"}) {
+  for (const char* key :
+       {"cost", "lower_bound", "absolute_gap", "relative_gap", "min_eigenvalue"}) {
     EXPECT_TRUE(first[key].is_null()) << key << " of a file not solved: " << first[key];
   }
+  EXPECT_EQ(first["certified_by"], "none");
   std::getline(lines, line);
   EXPECT_EQ(nlohmann::json::parse(line)["status"], "certified");
   std::getline(lines, line);
@@ -168,7 +177,9 @@ TEST(Cli, EvalSyntheticWritesTheCsvContractAndStrengthenedIsAlwaysOptimal) {
     trials.insert(fields[3]);
     ASSERT_TRUE(fields[6] == "0" || fields[6] == "1") << line;
     ASSERT_TRUE(fields[7] == "0" || fields[7] == "1") << line;
-    EXPECT_GE(std::stod(fields[8]), -1e-9 * std::stod(fields[5])) << line;
+    // No method beats the certified optimum by more than its certificate's gap: 1e-9 of the
+    // cost, or the absolute floor, 1e-10 ||Q||_F with ||Q||_F below 10 on these problems.
+    EXPECT_GE(std::stod(fields[8]), -1e-9 * std::stod(fields[5]) - 1e-9) << line;
     ++rows[fields[4]];
     optimal[fields[4]] += fields[6] == "1";
     certified[fields[4]] += fields[7] == "1";
@@ -268,7 +279,22 @@ TEST(CliIcp, DemoScansRegisterToTheKnownPoseWithCertifiedSteps) {
                             "/scene_pose.txt --json --output " + output);
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("iteration   1:"), std::string::npos) << run.out;
-  EXPECT_NE(run.out.find("certified, relative gap"), std::string::npos);
+  // Every step's line names the test that certified it, with the gap that test compared.
+  std::istringstream lines(run.out);
+  int certified_lines = 0;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("iteration", 0) != 0 || line.find(", certified, ") == std::string::npos)
+      continue;
+    ++certified_lines;
+    const std::size_t relative = line.find("certified, relative gap ");
+    if (relative != std::string::npos) {
+      EXPECT_LE(std::stod(line.substr(relative + 24)), 1e-9) << line;
+    } else {
+      EXPECT_NE(line.find("certified, absolute gap "), std::string::npos) << line;
+      EXPECT_NE(line.find(" (floor)"), std::string::npos) << line;
+    }
+  }
+  EXPECT_GT(certified_lines, 1) << run.out;
   const nlohmann::json result = nlohmann::json::parse(lastLine(run.out));
   EXPECT_TRUE(result["converged"].get<bool>());
   EXPECT_GT(result["iterations"].get<int>(), 1);
@@ -280,9 +306,9 @@ TEST(CliIcp, DemoScansRegisterToTheKnownPoseWithCertifiedSteps) {
   EXPECT_EQ(result["transformation"][3], nlohmann::json({0.0, 0.0, 0.0, 1.0}));
   const nlohmann::json& certificate = result["final_certificate"];
   EXPECT_EQ(certificate["status"], "certified");
-  for (const char* key :
-       {"rotation", "translation", "cost", "lower_bound", "relative_gap", "min_eigenvalue",
-        "second_eigenvalue", "m_hat", "iterations", "solve_time_us", "relaxation"}) {
+  for (const char* key : {"rotation", "translation", "cost", "lower_bound", "absolute_gap",
+                          "relative_gap", "certified_by", "min_eigenvalue", "second_eigenvalue",
+                          "m_hat", "iterations", "solve_time_us", "relaxation"}) {
     EXPECT_TRUE(certificate.contains(key)) << key;
   }
   std::ifstream moved(output);

@@ -82,8 +82,8 @@ double worstEntryError(const Matrix13d& M, const Eigen::Matrix<long double, 13, 
 }
 
 // Summed in double term by term, the entries' rounding grew about as the square root of the
-// count (64 eps over these 10^5 terms); summed in blocks added by two-sum, it stays within the
-// few eps that MarginalForm::rounding allows, for the term-by-term and the batch path.
+// count (64 eps over these 10^5 terms); summed in blocks added by two-sum, it stays within a few
+// eps, for the term-by-term and the batch path.
 TEST(QuadraticForm, RoundingOfTheSumsDoesNotGrowWithTheCount) {
   std::mt19937_64 rng(11);
   std::normal_distribution<double> normal;

@@ -58,6 +58,18 @@ void checkScenario(const Scenario& scenario, int problems, std::uint64_t seed) {
     EXPECT_EQ(result.status, RegistrationStatus::kCertified);
     EXPECT_LE(result.cost, oracle + tolerance);
     EXPECT_LE(result.lower_bound, result.cost);
+    // The test that certified closed the proved gap, which covers the computed one.
+    EXPECT_GE(result.absolute_gap, result.cost - result.lower_bound);
+    const RegistrationSettings defaults;
+    if (result.certified_by == CertifiedBy::kRelativeGap) {
+      EXPECT_LE(result.relative_gap, defaults.certify_relative_gap);
+    } else {
+      EXPECT_EQ(result.certified_by, CertifiedBy::kAbsoluteFloor);
+      const double q_norm = marginalizeTranslation(buildQuadraticForm(problem.correspondences),
+                                                   defaults.translation_tolerance)
+                                .Q.norm();
+      EXPECT_LE(result.absolute_gap, defaults.certify_absolute_gap * q_norm);
+    }
   }
 }
 

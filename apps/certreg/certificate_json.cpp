@@ -1,5 +1,7 @@
 #include "certificate_json.hpp"
 
+#include <cstdio>
+
 namespace certreg::app {
 
 nlohmann::json certificateJson(const RegistrationResult& result) {
@@ -15,7 +17,9 @@ nlohmann::json certificateJson(const RegistrationResult& result) {
        {result.t_target_source.x(), result.t_target_source.y(), result.t_target_source.z()}},
       {"cost", result.cost},
       {"lower_bound", result.lower_bound},
+      {"absolute_gap", result.absolute_gap},
       {"relative_gap", result.relative_gap},
+      {"certified_by", toString(result.certified_by)},
       {"min_eigenvalue", result.min_eigenvalue},
       {"second_eigenvalue", result.second_eigenvalue},
       {"m_hat", result.effective_count},
@@ -25,6 +29,16 @@ nlohmann::json certificateJson(const RegistrationResult& result) {
   };
   if (!result.reason.empty() && !result.certified()) out["error"] = result.message();
   return out;
+}
+
+std::string gapSummary(const RegistrationResult& result) {
+  char text[80];
+  if (result.certified_by == CertifiedBy::kAbsoluteFloor) {
+    std::snprintf(text, sizeof text, "absolute gap %.2e (floor)", result.absolute_gap);
+  } else {
+    std::snprintf(text, sizeof text, "relative gap %.2e", result.relative_gap);
+  }
+  return text;
 }
 
 nlohmann::json matrixJson(const Eigen::Matrix4d& matrix) {

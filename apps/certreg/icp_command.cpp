@@ -138,10 +138,10 @@ int runIcp(const IcpOptions& options) {
     ++iteration;
     certified_steps += certificate.certified() ? 1 : 0;
     std::printf(
-        "iteration %3d: %7zu correspondences, cost %.6e, %s, relative gap %.2e, "
+        "iteration %3d: %7zu correspondences, cost %.6e, %s, %s, "
         "%.2f ms (solve %.0f us)\n",
         iteration, estimator->lastUsedCount(), certificate.cost, toString(certificate.status),
-        certificate.relative_gap, step_ms, certificate.solve_time_us);
+        gapSummary(certificate).c_str(), step_ms, certificate.solve_time_us);
     if (!certificate.certified() && !certificate.reason.empty()) {
       std::printf("               %s\n", certificate.message().c_str());
     }

@@ -173,6 +173,7 @@ Outcome checkProblem(const Problem& problem, Registration& registration, int ora
   const RegistrationResult result = registration.solve(problem.correspondences);
   outcome.status = result.status;
   outcome.relative_gap = result.relative_gap;
+  outcome.certified_by = result.certified_by;
   if (result.status == RegistrationStatus::kInvalidInput) return outcome;
   const CertificateCheck check =
       checkCertificate(problem.correspondences, result, registration.settings());
@@ -214,7 +215,7 @@ void Report::add(const Outcome& outcome) {
   ++by_status[status];
   ++by_corner[static_cast<std::size_t>(outcome.corner)][status];
   if (outcome.status == RegistrationStatus::kCertified) {
-    if (outcome.relative_gap <= RegistrationSettings{}.certify_relative_gap) {
+    if (outcome.certified_by == CertifiedBy::kRelativeGap) {
       worst_certified_gap = std::max(worst_certified_gap, outcome.relative_gap);
     } else {
       ++certified_by_absolute_gap;
@@ -239,8 +240,7 @@ void Report::print(std::ostream& out) const {
   }
   out << "\nfalse certificates " << false_certificates << ", invalid poses " << invalid_poses
       << ", worst relative gap among the certified " << worst_certified_gap
-      << " (certified at a cost about zero, by the absolute floor: " << certified_by_absolute_gap
-      << ")\n";
+      << " (certified by the absolute floor: " << certified_by_absolute_gap << ")\n";
   for (int corner = 0; corner < kCornerCount; ++corner) {
     out << "  " << toString(static_cast<Corner>(corner)) << ":";
     for (const RegistrationStatus status : statuses) {

@@ -42,6 +42,7 @@ struct Outcome {
   bool false_certificate = false;
   bool invalid_pose = false;  // a non-rejected result without a valid rigid pose
   double relative_gap = 0.0;
+  CertifiedBy certified_by = CertifiedBy::kNone;
   std::string detail;  // what was wrong, for a false certificate or an invalid pose
 };
 
@@ -54,8 +55,8 @@ struct Report {
   std::array<std::array<std::size_t, 5>, kCornerCount> by_corner{};
   std::size_t false_certificates = 0;
   std::size_t invalid_poses = 0;
-  double worst_certified_gap = 0.0;           // over the certified with a finite relative gap
-  std::size_t certified_by_absolute_gap = 0;  // certified at cost about zero (gap relative to 0)
+  double worst_certified_gap = 0.0;           // over the certified by the relative gap
+  std::size_t certified_by_absolute_gap = 0;  // certified by the absolute floor
   std::vector<std::string> failures;          // details of the first few failures
 
   void add(const Outcome& outcome);

@@ -39,8 +39,8 @@ void printSummary(const std::string& file, const RegistrationResult& result) {
     for (int j = 0; j < 4; ++j) std::cout << ' ' << std::setw(16) << T(i, j);
     std::cout << "\n";
   }
-  std::cout << "  cost " << result.cost << ", lower bound " << result.lower_bound
-            << ", relative gap " << std::setprecision(3) << result.relative_gap << "\n"
+  std::cout << "  cost " << result.cost << ", lower bound " << result.lower_bound << ", "
+            << gapSummary(result) << "\n"
             << "  m_hat " << result.effective_count << ", relaxation "
             << toString(result.relaxation) << ", " << result.iterations << " iterations, "
             << std::setprecision(4) << result.solve_time_us << " us\n";

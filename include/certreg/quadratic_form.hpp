@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "certreg/correspondence.hpp"
@@ -11,6 +12,23 @@ using Matrix13d = Eigen::Matrix<double, 13, 13>;
 using Matrix10d = Eigen::Matrix<double, 10, 10>;
 using Vector10d = Eigen::Matrix<double, 10, 1>;
 
+/// A worst-case bound on the rounding of a computed form: the exact form of the correspondences
+/// (their data, exactly centred, in real arithmetic) differs from the computed M entry by entry by
+/// at most |M_exact - M|_jk <= relative * h_j h_k + b_j b_k (docs/certificate.md, step 1). All
+/// zero for a form taken as exact.
+struct FormErrorBound {
+  /// Square roots of the magnitude sums: h_j^2 bounds sum_r w_r v_rj^2 over the form's rank-one
+  /// terms w_r v_r v_r^T (M_jj for j < 12; for the corner, sum w (sum_b |c_b y_b|)^2).
+  Eigen::Matrix<double, 13, 1> h = Eigen::Matrix<double, 13, 1>::Zero();
+  /// Square roots of the sums of the metric's own error (line bases, eigendecompositions of
+  /// information matrices) times the terms' magnitudes.
+  Eigen::Matrix<double, 13, 1> b = Eigen::Matrix<double, 13, 1>::Zero();
+  double relative = 0.0;  ///< products' and sums' rounding, relative to h_j h_k
+
+  /// The bound on entry (j, k).
+  double entry(int j, int k) const { return relative * h(j) * h(k) + b(j) * b(k); }
+};
+
 /// The compressed cost of eq. 9, f(R, t) = tau~^T M tau~ with tau~ = [vec(R); t'; 1], built from
 /// data centred on a source and a target centre (notes sec. 3): x' = x - source_centre,
 /// y' = y - target_centre, and t' = t + R source_centre - target_centre. Any centres within the
@@ -20,6 +38,7 @@ struct QuadraticForm {
   Eigen::Vector3d source_centre = Eigen::Vector3d::Zero();
   Eigen::Vector3d target_centre = Eigen::Vector3d::Zero();
   int effective_count = 0;  // m_hat, eq. 18
+  FormErrorBound error;     ///< how far M may be from the exact form of the data
 
   /// Cost of a pose (caller's frames), evaluated through M.
   double cost(const Eigen::Matrix3d& R_target_source, const Eigen::Vector3d& t_target_source) const;
@@ -62,8 +81,14 @@ class QuadraticFormAccumulator {
                           const Eigen::Matrix3d& information, double weight = 1.0);
   void add(const Correspondence& correspondence);
 
-  /// The form accumulated so far (the accumulator may keep accumulating afterwards).
+  /// The form accumulated so far, with its error bound (the accumulator may keep accumulating
+  /// afterwards).
   QuadraticForm form() const;
+
+  /// Terms a block. The block's sums are added to the total by Knuth's two-sum, their roundings
+  /// kept apart, so that the sums' rounding grows with the block's length, not with the number
+  /// of terms (the error bound's gamma_(kBlockTerms + ...), FormErrorBound).
+  static constexpr int kBlockTerms = 128;
 
  private:
   /// A term w c c^T with centred x and y.
@@ -76,19 +101,20 @@ class QuadraticFormAccumulator {
                             const Eigen::Ref<const Eigen::Matrix3Xd>& normals,
                             const double* weights);
 
-  /// Sums over the terms, indexed by the upper triangles of x~ x~^T (10) and of c c^T (6).
+  /// Sums over the terms, indexed by the upper triangles of x~ x~^T (10) and of c c^T (6), and
+  /// the magnitudes that bound their rounding (FormErrorBound).
   template <typename Scalar>
   struct Sums {
     Eigen::Matrix<Scalar, 10, 6> rank_one_moments = Eigen::Matrix<Scalar, 10, 6>::Zero();
     Eigen::Matrix<Scalar, 10, 1> point_moments = Eigen::Matrix<Scalar, 10, 1>::Zero();  // w x~ x~^T
     Eigen::Matrix<Scalar, 4, 3> offsets = Eigen::Matrix<Scalar, 4, 3>::Zero();  // w x~ (C y)^T
     Scalar offset_square = Scalar(0);                                           // w y^T C y
+    Scalar target_magnitude = Scalar(0);  // w (sum_b |c_b y_b|)^2 over the rank-one terms
+    /// rho w (x0^2, x1^2, x2^2, 1, |y|_1^2) over the terms whose metric has an error rho.
+    Eigen::Matrix<Scalar, 5, 1> metric_error = Eigen::Matrix<Scalar, 5, 1>::Zero();
   };
-  /// Terms a block. The block's sums are added to the total by Knuth's two-sum, their roundings
-  /// kept apart in total_error_, so that the sums' rounding does not grow with the number of
-  /// terms (summed in double one by one, it grows about as its square root: 215 eps of
-  /// sqrt(M_jj M_kk) over 10^6 terms, against 2 eps over 100).
-  static constexpr int kBlockTerms = 128;
+  /// Adds rho w (x~ squared, |y|_1^2) for a term whose metric is off by at most rho an entry.
+  void addMetricError(const Eigen::Vector3d& x, const Eigen::Vector3d& y, double rho_weight);
   /// Counts a term of the block, and adds the block to the total when it is full.
   void endTerm() {
     if (++block_terms_ == kBlockTerms) addBlockToTotal();
@@ -103,7 +129,9 @@ class QuadraticFormAccumulator {
   Sums<double> total_;        // of the blocks before, and of the batches
   Sums<double> total_error_;  // the roundings of total_'s additions
   int block_terms_ = 0;
+  int longest_block_ = 0;  // the most terms any block summed in double, for the error bound
   int effective_count_ = 0;
+  std::int64_t additions_ = 0;  // of blocks and batch blocks to the total, for the error bound
 };
 
 /// Mean of the source points and of the target points (computed without overflow).
@@ -117,13 +145,11 @@ QuadraticForm buildQuadraticForm(const std::vector<Correspondence>& corresponden
 struct MarginalForm {
   Matrix10d Q = Matrix10d::Zero();
   Eigen::Matrix3d M_tt = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d M_tt_eigenvalues = Eigen::Vector3d::Zero();  ///< ascending
   Eigen::Matrix<double, 3, 10> M_tr = Eigen::Matrix<double, 3, 10>::Zero();
-  bool translation_observable = false;  // M_tt well conditioned; Q is valid only then
-  /// First-order allowance for rounding: M is accumulated in double and Q is its Schur
-  /// complement, so r~^T Q r~ may differ from the exact marginal cost by about
-  /// 4 eps (||M_rr|| + 2 ||M_tr|| ||X|| + ||M_tt|| ||X||^2) |r~|^2 with X = M_tt^-1 M_tr
-  /// (Frobenius norms, |r~|^2 = 4 on rotations). A certificate subtracts it from its bound.
-  double rounding = 0.0;
+  /// X = M_tt^-1 M_tr, so that the centred optimal translation is -X r~ (eq. 10).
+  Eigen::Matrix<double, 3, 10> X = Eigen::Matrix<double, 3, 10>::Zero();
+  bool translation_observable = false;  // M_tt well conditioned; Q and X are valid only then
 };
 
 /// Schur complement of M_tt in M. The translation is observable when

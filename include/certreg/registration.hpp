@@ -23,6 +23,16 @@ enum class RegistrationStatus {
 
 const char* toString(RegistrationStatus status);
 
+/// Which test closed the gap between the proved cost and the proved lower bound.
+enum class CertifiedBy {
+  kNone,           ///< not certified
+  kRelativeGap,    ///< absolute_gap <= certify_relative_gap * U
+  kAbsoluteFloor,  ///< absolute_gap <= certify_absolute_gap * ||Q||_F
+};
+
+/// "relative", "absolute_floor", or "none".
+const char* toString(CertifiedBy certified_by);
+
 /// The SDP settings a certificate needs: the certificate's gap of 1e-9, and the rank-one polish
 /// on to 1e-13 (SdpSettings::polish_tolerance): at a cost about zero the certificate's absolute
 /// floor needs lambda_min(Z) within about 1e-12 ||Q|| of zero, which a dual accurate to 1e-9 may
@@ -46,10 +56,12 @@ struct RegistrationSettings {
   /// polish_tolerance. The Olsson relaxation, seldom tight, is solved once, with sdp's settings
   /// from that start.
   double sdp_first_tolerance = 1e-4;
-  /// Certified when (cost - lower_bound) <= certify_relative_gap * cost ...
+  /// Certified when absolute_gap <= certify_relative_gap * U (U the proved upper bound on the
+  /// pose's cost, docs/certificate.md) ...
   double certify_relative_gap = 1e-9;
-  /// ... or when (cost - lower_bound) <= certify_absolute_gap * ||Q||_F (cost about zero).
-  double certify_absolute_gap = 1e-11;
+  /// ... or when absolute_gap <= certify_absolute_gap * ||Q||_F: the floor that decides where
+  /// the cost is small against ||Q||, above the proof's resolution (docs/certificate.md).
+  double certify_absolute_gap = 1e-10;
   /// The rotation is not unique when lambda_2(Z) <= degeneracy_tolerance * ||Q||_F.
   double degeneracy_tolerance = 1e-7;
   /// The translation is not observable when lambda_min(M_tt) <= this * lambda_max(M_tt).
@@ -71,14 +83,19 @@ struct RegistrationResult {
   Eigen::Matrix3d R_target_source = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t_target_source = Eigen::Vector3d::Zero();
   // NaN where not computed: all five for invalid input, the eigenvalues when no SDP was solved.
-  double cost = kNotComputed;               // f(R, t), the summed weighted squared distances
-  double lower_bound = kNotComputed;        // rigorous: f* >= lower_bound
-  double relative_gap = kNotComputed;       // (cost - lower_bound) / cost; 0 when both vanish
+  double cost = kNotComputed;         ///< f(R, t), the summed weighted squared distances
+  double lower_bound = kNotComputed;  ///< proved: f* >= lower_bound (docs/certificate.md)
+  /// U - lower_bound, U a proved upper bound on the exact cost of (R, t) (at least cost, by the
+  /// form's rounding at most): the certificate's gap.
+  double absolute_gap = kNotComputed;
+  double relative_gap = kNotComputed;       ///< absolute_gap / U; 0 when both vanish
   double min_eigenvalue = kNotComputed;     // of the dual matrix Z
   double second_eigenvalue = kNotComputed;  // of Z; about zero when the rotation is not unique
   int effective_count = 0;                  // m_hat, eq. 18
   int iterations = 0;                       // interior-point iterations (of both SDP passes)
   SdpStatus sdp_status = SdpStatus::kNumericalFailure;
+  /// Which test certified the pose; kNone unless the status is kCertified.
+  CertifiedBy certified_by = CertifiedBy::kNone;
   double solve_time_us = 0.0;
   std::optional<std::size_t> offending_index;  // the correspondence an input error is about
   std::string reason;                          // why the status is not certified, if known
@@ -112,6 +129,11 @@ class Registration {
   RegistrationResult certifySolution(const QuadraticForm& form, const MarginalForm& marginal,
                                      const Matrix10d& Q, double scale, const SdpProblem& problem,
                                      const SdpSolution& solution) const;
+  // The proved cost, bound, gaps and certified_by of result's pose, from multipliers y of the
+  // normalised Q = marginal.Q / scale.
+  void certify(const QuadraticForm& form, const MarginalForm& marginal, const SdpProblem& problem,
+               const Eigen::VectorXd& y, double scale, long double min_eigenvalue,
+               RegistrationResult& result) const;
 
   RegistrationSettings settings_;
   SdpSolver sdp_solver_;
