@@ -50,8 +50,10 @@ add_library(certreg
   src/verify.cpp)
 add_library(certreg::certreg ALIAS certreg)
 target_compile_features(certreg PUBLIC cxx_std_17)
+configure_file(cmake/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/certreg/version.hpp @ONLY)
 target_include_directories(certreg PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(certreg PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
 set_target_properties(certreg PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME certreg)
@@ -102,6 +104,8 @@ install(TARGETS ${CERTREG_INSTALLED_TARGETS} EXPORT certregTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY include/certreg DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/certreg/version.hpp
+  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/certreg)
 install(EXPORT certregTargets NAMESPACE certreg::
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/certreg)
 configure_package_config_file(cmake/certregConfig.cmake.in

@@ -1,6 +1,7 @@
 // Certified registration of a few correspondences with the core library alone.
 #include <Eigen/Geometry>
 #include <certreg/registration.hpp>
+#include <certreg/version.hpp>
 #include <iostream>
 #include <vector>
 
@@ -14,6 +15,7 @@ int main() {
     correspondences.push_back(Correspondence::pointToPoint(x, R * x + t));
   }
   const certreg::RegistrationResult result = certreg::solve(correspondences);
-  std::cout << certreg::toString(result.status) << "\n" << result.T_target_source() << "\n";
+  std::cout << "certreg " << CERTREG_VERSION << ": " << certreg::toString(result.status) << "\n"
+            << result.T_target_source() << "\n";
   return result.certified() ? 0 : 1;
 }

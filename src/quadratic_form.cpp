@@ -103,6 +103,7 @@ void QuadraticFormAccumulator::addPointToPoint(const Eigen::Vector3d& x, const E
   block_.target_magnitude += weight * yc.squaredNorm();
   endTerm();
   effective_count_ += weight > 0.0 ? 3 : 0;
+  point_count_ += weight > 0.0 ? 1 : 0;
 }
 
 void QuadraticFormAccumulator::addPointToLine(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
@@ -119,12 +120,14 @@ void QuadraticFormAccumulator::addPointToLine(const Eigen::Vector3d& x, const Ei
       static_cast<double>(rounding::gamma<double>(rounding::kLineBasisRoundings));
   addMetricError(xc, yc, kLineBasisError * weight);
   effective_count_ += weight > 0.0 ? 2 : 0;
+  line_count_ += weight > 0.0 ? 1 : 0;
 }
 
 void QuadraticFormAccumulator::addPointToPlane(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
                                                const Eigen::Vector3d& normal, double weight) {
   addRankOne(x - source_centre_, y - target_centre_, normal, weight);
   effective_count_ += weight > 0.0 ? 1 : 0;
+  plane_count_ += weight > 0.0 ? 1 : 0;
 }
 
 namespace {
@@ -199,7 +202,9 @@ bool QuadraticFormAccumulator::addPointToPlanesSimd(
       std::max(longest_block_,
                static_cast<int>(std::min<Eigen::Index>(x.cols(), accumulation_kernels::kBlock)));
   for (Eigen::Index i = 0; i < x.cols(); ++i) {
-    effective_count_ += (weights == nullptr || weights[i] > 0.0) ? 1 : 0;
+    const int counted = (weights == nullptr || weights[i] > 0.0) ? 1 : 0;
+    effective_count_ += counted;
+    plane_count_ += counted;
   }
   return true;
 #else
@@ -251,7 +256,9 @@ void QuadraticFormAccumulator::addWithInformation(const Eigen::Vector3d& x,
     residual -= static_cast<long double>(lambda) *
                 (v.cast<long double>() * v.cast<long double>().transpose());
     magnitude += lambda;
-    effective_count_ += (weight > 0.0 && lambda > 1e-12 * largest) ? 1 : 0;
+    const int counted = (weight > 0.0 && lambda > 1e-12 * largest) ? 1 : 0;
+    effective_count_ += counted;
+    information_rank_ += counted;
   }
   const long double rho =
       residual.cwiseAbs().maxCoeff() + rounding::gamma<long double>(8) * magnitude;
@@ -346,6 +353,10 @@ QuadraticForm QuadraticFormAccumulator::form() const {
   result.source_centre = source_centre_;
   result.target_centre = target_centre_;
   result.effective_count = effective_count_;
+  result.point_count = point_count_;
+  result.line_count = line_count_;
+  result.plane_count = plane_count_;
+  result.information_rank = information_rank_;
   result.error = formErrorBound(result.M, sums.target_magnitude, sums.metric_error, additions_,
                                 std::max(longest_block_, block_terms_));
   return result;
@@ -389,13 +400,19 @@ MarginalForm marginalizeTranslation(const QuadraticForm& form, double tolerance)
     marginal.M_tr.col(i) = form.M.block<3, 1>(9, kRotationIndex[i]);
   }
   marginal.M_tt = form.M.block<3, 3>(9, 9);
-  const Eigen::Vector3d eigenvalues =
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(marginal.M_tt, Eigen::EigenvaluesOnly)
-          .eigenvalues();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(marginal.M_tt);
+  const Eigen::Vector3d eigenvalues = eigen.eigenvalues();
   marginal.M_tt_eigenvalues = eigenvalues;
   marginal.translation_observable =
       eigenvalues(2) > 0.0 && eigenvalues(0) > tolerance * eigenvalues(2);
-  if (!marginal.translation_observable) return marginal;
+  if (!marginal.translation_observable) {
+    for (int k = 0; k < 3; ++k) {
+      if (!(eigenvalues(k) > tolerance * eigenvalues(2))) continue;
+      const Eigen::Vector3d v = eigen.eigenvectors().col(k);
+      marginal.M_tt_pseudo_inverse += (v / eigenvalues(k)) * v.transpose();
+    }
+    return marginal;
+  }
   // Q = M_rr - M_rt M_tt^-1 M_tr (eq. 10), with X = M_tt^-1 M_tr refined once from a long
   // double residual (so that its error does not grow with cond(M_tt)), symmetrised.
   const Eigen::LLT<Eigen::Matrix3d> llt(marginal.M_tt);
@@ -416,11 +433,10 @@ MarginalForm marginalizeTranslation(const QuadraticForm& form, double tolerance)
 Eigen::Vector3d optimalTranslation(const QuadraticForm& form, const MarginalForm& marginal,
                                    const Eigen::Matrix3d& R) {
   const Eigen::Vector3d rhs = -marginal.M_tr * homogeneousRotation(R);
-  // Minimum-norm solution when M_tt is singular: the pose is then one of many.
-  const Eigen::Vector3d t_centred =
-      marginal.translation_observable
-          ? Eigen::Vector3d(marginal.M_tt.llt().solve(rhs))
-          : Eigen::Vector3d(marginal.M_tt.completeOrthogonalDecomposition().solve(rhs));
+  // Minimum-norm where M_tt is (nearly) singular: the pose is then one of many.
+  const Eigen::Vector3d t_centred = marginal.translation_observable
+                                        ? Eigen::Vector3d(marginal.M_tt.llt().solve(rhs))
+                                        : Eigen::Vector3d(marginal.M_tt_pseudo_inverse * rhs);
   return t_centred - R * form.source_centre + form.target_centre;
 }
 

@@ -281,9 +281,15 @@ RegistrationResult Registration::solve(const std::vector<Correspondence>& corres
 RegistrationResult Registration::solve(const QuadraticForm& form) {
   RegistrationResult invalid = resultFor(form, settings_.relaxation);
   if (form.effective_count < kMinimumEffectiveCount) {
+    std::string sum = "m_hat = 3 x " + std::to_string(form.point_count) + " points + 2 x " +
+                      std::to_string(form.line_count) + " lines + " +
+                      std::to_string(form.plane_count) + " planes";
+    if (form.information_rank > 0) {
+      sum += " + " + std::to_string(form.information_rank) + " (information matrices' ranks)";
+    }
     setStatus(invalid, RegistrationStatus::kInvalidInput,
-              "too few correspondences: m_hat = 3 points + 2 lines + planes = " +
-                  std::to_string(form.effective_count) + ", at least 7 needed");
+              "too few correspondences: " + sum + " = " + std::to_string(form.effective_count) +
+                  " (at least " + std::to_string(kMinimumEffectiveCount) + " needed)");
     return invalid;
   }
   if (!form.M.allFinite() || !form.source_centre.allFinite() || !form.target_centre.allFinite()) {

@@ -87,15 +87,25 @@ TEST(BadInput, TooFewCorrespondences) {
   std::vector<Correspondence> correspondences = {
       Correspondence::pointToPoint(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 0, 0)),
       Correspondence::pointToPoint(Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(2, 0, 0))};
-  expectInvalid(
-      correspondences,
-      "too few correspondences: m_hat = 3 points + 2 lines + planes = 6, at least 7 needed");
+  expectInvalid(correspondences,
+                "too few correspondences: m_hat = 3 x 2 points + 2 x 0 lines + 0 planes = 6 (at "
+                "least 7 needed)");
+  // Each kind counted: one line and four planes.
+  std::vector<Correspondence> mixed = {Correspondence::pointToLine(
+      Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 0, 1))};
+  for (int i = 0; i < 4; ++i) {
+    mixed.push_back(Correspondence::pointToPlane(Eigen::Vector3d(i, 0, 0), Eigen::Vector3d(i, 1, 0),
+                                                 Eigen::Vector3d(0, 1, 0)));
+  }
+  expectInvalid(mixed,
+                "too few correspondences: m_hat = 3 x 0 points + 2 x 1 lines + 4 planes = 6 (at "
+                "least 7 needed)");
   // Zero weights do not count.
   auto weighted = validProblem();
   for (Correspondence& c : weighted) c.weight = 0.0;
-  expectInvalid(
-      weighted,
-      "too few correspondences: m_hat = 3 points + 2 lines + planes = 0, at least 7 needed");
+  expectInvalid(weighted,
+                "too few correspondences: m_hat = 3 x 0 points + 2 x 0 lines + 0 planes = 0 (at "
+                "least 7 needed)");
 }
 
 TEST(BadInput, DegenerateConfigurationsAreNeverCertified) {

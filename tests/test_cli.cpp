@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "certreg/so3.hpp"
+#include "certreg/version.hpp"
 
 namespace {
 
@@ -30,7 +31,9 @@ CliRun runCli(const std::string& arguments) {
   static int calls = 0;
   const std::string err_path = testing::TempDir() + "certreg_cli_stderr_" +
                                std::to_string(getpid()) + "_" + std::to_string(calls++) + ".txt";
-  const std::string command = std::string(CERTREG_CLI) + " " + arguments + " 2>" + err_path;
+  // A command that hangs fails the test (exit 124) instead of stalling it.
+  const std::string command =
+      "timeout 120 " + std::string(CERTREG_CLI) + " " + arguments + " 2>" + err_path;
   FILE* pipe = popen(command.c_str(), "r");
   std::string out;
   std::array<char, 4096> buffer{};
@@ -78,6 +81,26 @@ TEST(Cli, SolveJsonCertifiesTheSpaceStationOptimum) {
   const double absolute_gap = result["absolute_gap"].get<double>();
   EXPECT_GE(absolute_gap, result["cost"].get<double>() - result["lower_bound"].get<double>());
   EXPECT_LE(absolute_gap, 1e-8 * result["cost"].get<double>());
+}
+
+TEST(Cli, InvalidUtf8InAFileGetsItsJsonLineAndTheNextFileIsStillSolved) {
+  const std::string good = writeTemp("utf8_good.txt", "");
+  ASSERT_EQ(runCli("generate --mhat 12 --sigma 0.1 --seed 3 -o " + good).exit_code, 0);
+  const std::string garbage = writeTemp("utf8_garbage.txt", "\xff\xfe\x01 1 2 3\n");
+  const CliRun run = runCli("solve --json " + good + " " + garbage + " " + good);
+  EXPECT_EQ(run.exit_code, 2);
+  std::istringstream lines(run.out);
+  std::vector<nlohmann::json> results;
+  for (std::string line; std::getline(lines, line);) results.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(results.size(), 3u) << run.out << run.err;
+  EXPECT_EQ(results[0]["status"], "certified");
+  EXPECT_EQ(results[1]["status"], "invalid_input");
+  EXPECT_EQ(results[2]["status"], "certified");
+  // The bytes are escaped, in the JSON and on stderr alike.
+  const std::string error = results[1]["error"].get<std::string>();
+  EXPECT_NE(error.find("\\xff\\xfe\\x01"), std::string::npos) << error;
+  EXPECT_NE(run.err.find("\\xff\\xfe\\x01"), std::string::npos) << run.err;
+  EXPECT_EQ(run.err.find('\xff'), std::string::npos);
 }
 
 TEST(Cli, MalformedFileIsReportedAndTheOthersStillSolved) {
@@ -368,6 +391,94 @@ TEST(CliIcp, UnreadableEmptyAndNonFiniteCloudsExitWith2) {
     EXPECT_EQ(run.exit_code, 2) << arguments;
     EXPECT_NE(run.err.find(message), std::string::npos) << arguments << "\n" << run.err;
   }
+}
+
+TEST(CliIcp, BadArgumentsAreRejectedBeforeRegistering) {
+  const std::string data = CERTREG_PROJECT_DATA_DIR;
+  const std::string target = data + "/scene_target.pcd";
+  const std::string folder = testing::TempDir();
+  const auto matrix = [](const std::string& name, const std::string& rows) {
+    return writeTemp(name, rows);
+  };
+  const std::string scaled = matrix("scaled.txt", "2 0 0 0\n0 2 0 0\n0 0 2 0\n0 0 0 1\n");
+  const std::string reflection = matrix("reflection.txt", "1 0 0 0\n0 1 0 0\n0 0 -1 0\n0 0 0 1\n");
+  const std::string zeros = matrix("zeros.txt", "0 0 0 0\n0 0 0 0\n0 0 0 0\n0 0 0 0\n");
+  const std::string shear = matrix("shear.txt", "1 0.5 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  const std::string last_row = matrix("last_row.txt", "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 1 1\n");
+  const std::string no_y = writeTemp("no_y.pcd",
+                                     "VERSION 0.7\nFIELDS x z\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\n"
+                                     "WIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\n"
+                                     "DATA ascii\n1 2\n3 4\n");
+  const std::string icp = "icp " + target + " " + target;
+  const std::pair<std::string, std::string> cases[] = {
+      {"icp " + folder + " " + target, folder + ": is a directory"},
+      {"icp " + target + " " + folder, folder + ": is a directory"},
+      {icp + " --init " + folder, folder + ": is a directory"},
+      {icp + " --init " + scaled, scaled + ": not a rigid transform: R^T R differs"},
+      {icp + " --init " + reflection, reflection + ": not a rigid transform: det R = -1"},
+      {icp + " --init " + zeros, zeros + ": not a rigid transform: R^T R differs"},
+      {icp + " --init " + shear, shear + ": not a rigid transform: R^T R differs"},
+      {icp + " --init " + last_row, last_row + ": not a rigid transform: the last row"},
+      {icp + " --max-distance nan", "--max-distance: Value nan is not a positive finite number"},
+      {icp + " --max-distance inf", "--max-distance: Value inf is not a positive finite number"},
+      {icp + " --max-distance -1", "--max-distance: Value -1 is not a positive finite number"},
+      {icp + " --epsilon nan", "--epsilon: Value nan is not a finite number >= 0"},
+      {icp + " --plane-ratio nan", "--plane-ratio: Value nan is not a number in [0, 1]"},
+      {"icp " + target + " " + no_y, no_y + ": the file has no y field"},
+      {icp + " --output /nonexistent/folder/out.pcd",
+       "/nonexistent/folder/out.pcd: cannot write file"},
+      {icp + " --output " + folder, folder + ": is a directory"},
+  };
+  for (const auto& [arguments, message] : cases) {
+    const CliRun run = runCli(arguments);
+    EXPECT_EQ(run.exit_code, 2) << arguments;
+    EXPECT_NE(run.err.find(message), std::string::npos) << arguments << "\n" << run.err;
+    EXPECT_EQ(run.out.find("iteration"), std::string::npos) << arguments << ": registered first";
+    EXPECT_EQ(run.err.find("17976931348623157"), std::string::npos) << "DBL_MAX in full";
+  }
+}
+
+TEST(CliIcp, ReportsWhyItStoppedAndTheFinalPoseInDoubleExactlyRigid) {
+  const std::string data = CERTREG_PROJECT_DATA_DIR;
+  const std::string scans =
+      "icp " + data + "/scene_source.pcd " + data + "/scene_target.pcd --max-distance 0.5 --json";
+  const CliRun capped = runCli(scans + " --max-iterations 2");
+  ASSERT_EQ(capped.exit_code, 0) << capped.err;
+  EXPECT_EQ(nlohmann::json::parse(lastLine(capped.out))["converged_reason"], "iteration_cap");
+  EXPECT_NE(capped.out.find("(iteration_cap)"), std::string::npos) << capped.out;
+  const CliRun run = runCli(scans + " --truth " + data + "/scene_pose.txt");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json result = nlohmann::json::parse(lastLine(run.out));
+  EXPECT_EQ(result["converged_reason"], "transformation_epsilon");
+  Eigen::Matrix4d T;
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) T(i, j) = result["transformation"][i][j].get<double>();
+  }
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  // A float Matrix4f is orthonormal to about 1e-7 only.
+  EXPECT_LE((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-13);
+  EXPECT_NEAR(R.determinant(), 1.0, 1e-13);
+  // Every step's line gives its whole estimate time, the solve's part of it beside.
+  std::istringstream lines(run.out);
+  int steps = 0;
+  for (std::string line; std::getline(lines, line);) {
+    const std::size_t at = line.find("(estimate ");
+    if (line.rfind("iteration", 0) != 0 || at == std::string::npos) continue;
+    ++steps;
+    double estimate_us = 0.0, solve_us = 0.0;
+    ASSERT_EQ(std::sscanf(line.c_str() + at, "(estimate %lf us, of which solve %lf us)",
+                          &estimate_us, &solve_us),
+              2)
+        << line;
+    EXPECT_GE(estimate_us, solve_us) << line;
+  }
+  EXPECT_EQ(steps, result["iterations"].get<int>());
+}
+
+TEST(Cli, VersionIsPrinted) {
+  const CliRun run = runCli("--version");
+  EXPECT_EQ(run.exit_code, 0);
+  EXPECT_EQ(run.out, std::string("certreg ") + CERTREG_VERSION + "\n");
 }
 
 TEST(CliIcp, ASinglePointAndAnOrganisedCloudWithHolesGetSensibleAnswers) {

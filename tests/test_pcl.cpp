@@ -292,7 +292,8 @@ TEST(PclEstimator, BadInputSetsTheIdentityAndSaysWhy) {
   expectIdentityWith("correspondence 2: index out of range");
   estimator.estimateRigidTransformation(cloud, pcl::Indices{0, 1}, moved, pcl::Indices{0, 1}, T);
   expectIdentityWith(
-      "too few correspondences: m_hat = 3 points + 2 lines + planes = 6, at least 7 needed");
+      "too few correspondences: m_hat = 3 x 2 points + 2 x 0 lines + 0 planes = 6 (at least 7 "
+      "needed)");
   estimator.setWeights({1.0, 2.0});
   estimator.estimateRigidTransformation(cloud, moved, T);
   expectIdentityWith("weights: 2 given for 10 correspondences");
@@ -477,7 +478,8 @@ TEST(PclEstimator, ASinglePointIsTooFewAndGivesTheIdentity) {
   estimator.estimateRigidTransformation(one, one, T);
   EXPECT_EQ(T, Eigen::Matrix4d::Identity());
   EXPECT_EQ(estimator.lastCertificate().message(),
-            "too few correspondences: m_hat = 3 points + 2 lines + planes = 3, at least 7 needed");
+            "too few correspondences: m_hat = 3 x 1 points + 2 x 0 lines + 0 planes = 3 (at least "
+            "7 needed)");
 }
 
 TEST(PclEstimator, OrganisedCloudWithHolesIsRegisteredFromItsFinitePoints) {

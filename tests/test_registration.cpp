@@ -140,6 +140,28 @@ TEST(Registration, ParallelPlanesAreDegenerate) {
   EXPECT_EQ(result.relative_gap, 1.0);
 }
 
+// Normals parallel to 1e-7 and offsets off by up to 0.01: M_tt's smallest eigenvalues are about
+// 1e-15 of its largest, below the translation tolerance. The directions it does not see take the
+// minimum-norm translation (the centroids matched there), not the huge one an ill-conditioned solve
+// gives.
+TEST(Registration, NearlyParallelPlanesGiveASaneTranslation) {
+  std::mt19937_64 rng(16);
+  std::uniform_real_distribution<double> within(-0.1, 0.1);
+  std::vector<Correspondence> correspondences;
+  for (int i = 0; i < 12; ++i) {
+    const Eigen::Vector3d x(within(rng), within(rng), within(rng));
+    const Eigen::Vector3d normal(1e-6 * within(rng), 1e-6 * within(rng), 1.0);
+    const Eigen::Vector3d offset(within(rng), within(rng), 0.05 + 0.1 * within(rng));
+    correspondences.push_back(Correspondence::pointToPlane(x, x + offset, normal));
+  }
+  const RegistrationResult result = solve(correspondences);
+  EXPECT_EQ(result.status, RegistrationStatus::kDegenerate);
+  EXPECT_EQ(result.message(), "translation not observable");
+  EXPECT_LT(result.t_target_source.norm(), 1.0) << result.t_target_source.transpose();
+  // The observed direction still fits: the planes are met up to the offsets' spread.
+  EXPECT_LE(result.cost, 12 * 0.01 * 0.01);
+}
+
 TEST(Registration, TiedMinimaAreDegenerateWhenTheSecondEigenvalueIsNotSmall) {
   // Two points and a plane (m_hat 7, sigma 10: `certreg eval` seed 1, the severe-noise trial
   // 21) whose two best rotations, 1.57 degrees apart, cost the same to 1e-14 relative. Z* has

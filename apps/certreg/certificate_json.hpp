@@ -16,6 +16,13 @@ nlohmann::json certificateJson(const RegistrationResult& result);
 /// certified the pose, else "relative gap G".
 std::string gapSummary(const RegistrationResult& result);
 
+/// `text` with every byte that is not part of printable UTF-8 (invalid sequences, control
+/// characters) written as \xNN, so that messages quoting a file's bytes stay readable and valid.
+std::string printable(const std::string& text);
+
+/// One line of JSON; any invalid UTF-8 left in its strings is replaced, never thrown on.
+std::string jsonLine(const nlohmann::json& value);
+
 /// A 4x4 matrix as row-major nested arrays.
 nlohmann::json matrixJson(const Eigen::Matrix4d& matrix);
 

@@ -7,16 +7,35 @@
 #include <pcl/io/ply_io.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include "certreg/so3.hpp"
+
 namespace certreg::app {
 
-std::optional<LoadedCloud> loadCloud(const std::string& path, std::string& error) {
+namespace {
+
+// "cannot open file" or "is a directory" when `path` cannot be read as a file.
+bool readable(const std::string& path, std::string& error) {
+  std::error_code code;
+  if (std::filesystem::is_directory(path, code)) {
+    error = "is a directory";
+    return false;
+  }
   if (!std::ifstream(path).good()) {
     error = "cannot open file";
-    return std::nullopt;
+    return false;
   }
+  return true;
+}
+
+}  // namespace
+
+std::optional<LoadedCloud> loadCloud(const std::string& path, std::string& error) {
+  if (!readable(path, error)) return std::nullopt;
   std::string extension = path.substr(path.find_last_of('.') + 1);
   std::transform(extension.begin(), extension.end(), extension.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
@@ -46,15 +65,17 @@ std::optional<LoadedCloud> loadCloud(const std::string& path, std::string& error
   }
   LoadedCloud loaded;
   loaded.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-  bool has_x = false;
-  for (const pcl::PCLPointField& field : blob.fields) {
-    has_x = has_x || field.name == "x";
-    loaded.has_normals = loaded.has_normals || field.name == "normal_x";
+  const auto has_field = [&](const char* name) {
+    return std::any_of(blob.fields.begin(), blob.fields.end(),
+                       [&](const pcl::PCLPointField& field) { return field.name == name; });
+  };
+  for (const char* coordinate : {"x", "y", "z"}) {
+    if (!has_field(coordinate)) {
+      error = std::string("the file has no ") + coordinate + " field (x, y and z are needed)";
+      return std::nullopt;
+    }
   }
-  if (!has_x) {
-    error = "the file has no x, y, z fields";
-    return std::nullopt;
-  }
+  loaded.has_normals = has_field("normal_x") && has_field("normal_y") && has_field("normal_z");
   pcl::fromPCLPointCloud2(blob, *loaded.cloud);
   if (loaded.cloud->empty()) {
     error = "empty cloud";
@@ -71,11 +92,8 @@ std::optional<LoadedCloud> loadCloud(const std::string& path, std::string& error
 }
 
 std::optional<Eigen::Matrix4d> readMatrix(const std::string& path, std::string& error) {
+  if (!readable(path, error)) return std::nullopt;
   std::ifstream file(path);
-  if (!file) {
-    error = "cannot open file";
-    return std::nullopt;
-  }
   std::stringstream numbers;
   for (std::string line; std::getline(file, line);)
     numbers << line.substr(0, line.find('#')) << ' ';
@@ -96,6 +114,34 @@ std::optional<Eigen::Matrix4d> readMatrix(const std::string& path, std::string& 
     return std::nullopt;
   }
   return matrix;
+}
+
+std::optional<Eigen::Matrix4d> readRigidTransform(const std::string& path, std::string& error) {
+  const std::optional<Eigen::Matrix4d> matrix = readMatrix(path, error);
+  if (!matrix) return std::nullopt;
+  const Eigen::Matrix3d R = matrix->topLeftCorner<3, 3>();
+  const double orthogonality =
+      (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double last_row =
+      (matrix->row(3) - Eigen::RowVector4d(0.0, 0.0, 0.0, 1.0)).cwiseAbs().maxCoeff();
+  char reason[160] = "";
+  if (!(orthogonality <= kRigidTolerance)) {
+    std::snprintf(reason, sizeof reason, "R^T R differs from the identity by %.3g (tolerance %.0e)",
+                  orthogonality, kRigidTolerance);
+  } else if (!(R.determinant() > 0.0)) {
+    std::snprintf(reason, sizeof reason, "det R = %.3g (a reflection)", R.determinant());
+  } else if (!(last_row <= kRigidTolerance)) {
+    std::snprintf(reason, sizeof reason, "the last row is not 0 0 0 1 (off by %.3g)", last_row);
+  }
+  if (reason[0] != '\0') {
+    error = std::string("not a rigid transform: ") + reason;
+    return std::nullopt;
+  }
+  // Exactly rigid in double: the rotation projected onto SO(3), the last row set.
+  Eigen::Matrix4d rigid = Eigen::Matrix4d::Identity();
+  rigid.topLeftCorner<3, 3>() = projectToSO3(R);
+  rigid.topRightCorner<3, 1>() = matrix->topRightCorner<3, 1>();
+  return rigid;
 }
 
 }  // namespace certreg::app

@@ -16,11 +16,20 @@ struct LoadedCloud {
   std::size_t finite_points = 0;
 };
 
-/// Reads `path` (PCD or PLY, by extension); on failure returns the reason ("cannot read file",
-/// "empty cloud", "no finite point").
+/// Reads `path` (PCD or PLY, by extension); on failure returns the reason ("is a directory",
+/// "cannot open file", "cannot read file", a missing x, y or z field, "empty cloud", "no
+/// finite point").
 std::optional<LoadedCloud> loadCloud(const std::string& path, std::string& error);
 
 /// Reads a 4x4 matrix (16 numbers, row-major, '#' comments) from a text file.
 std::optional<Eigen::Matrix4d> readMatrix(const std::string& path, std::string& error);
+
+/// A rigid transform is within this of one: |R^T R - I| and |last row - (0 0 0 1)| entrywise
+/// (float matrices written with 7 digits pass), det R > 0.
+constexpr double kRigidTolerance = 1e-6;
+
+/// readMatrix, then "not a rigid transform: ..." unless the matrix is rigid within
+/// kRigidTolerance; the rotation returned is projected onto SO(3) in double.
+std::optional<Eigen::Matrix4d> readRigidTransform(const std::string& path, std::string& error);
 
 }  // namespace certreg::app

@@ -7,6 +7,7 @@
 #include "certreg/correspondence_file.hpp"
 #include "certreg/synthetic.hpp"
 #include "commands.hpp"
+#include "validators.hpp"
 
 namespace certreg::app {
 
@@ -63,15 +64,15 @@ Command addGenerateCommand(CLI::App& app) {
   CLI::App* command =
       app.add_subcommand("generate", "Write a random problem (paper sec. 5.1) in the file format");
   command->add_option("--points", options->points, "Point-to-point correspondences")
-      ->check(CLI::NonNegativeNumber);
+      ->check(nonNegativeFinite());
   command->add_option("--lines", options->lines, "Point-to-line correspondences")
-      ->check(CLI::NonNegativeNumber);
+      ->check(nonNegativeFinite());
   command->add_option("--planes", options->planes, "Point-to-plane correspondences")
-      ->check(CLI::NonNegativeNumber);
+      ->check(nonNegativeFinite());
   command->add_option("--mhat", options->m_hat, "Random mix adding up to this m_hat")
-      ->check(CLI::PositiveNumber);
+      ->check(positiveFinite());
   command->add_option("--sigma", options->sigma, "Gaussian noise on the measured points")
-      ->check(CLI::NonNegativeNumber);
+      ->check(nonNegativeFinite());
   command->add_option("--seed", options->seed, "Random seed");
   command->add_option("-o,--output", options->output, "Output file (default: stdout)");
   return {command, [options] { return runGenerate(*options); }};

@@ -5,9 +5,13 @@
 #include <pcl/filters/filter.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/registration/icp.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -20,6 +24,7 @@
 #include "certreg/so3.hpp"
 #include "cloud_io.hpp"
 #include "commands.hpp"
+#include "validators.hpp"
 
 namespace certreg::app {
 
@@ -59,6 +64,47 @@ Cloud::Ptr finitePoints(const Cloud& cloud) {
   return finite;
 }
 
+// Whether `path` can be written: not a directory, its folder writable, the file too if it
+// exists; else the reason.
+bool writable(const std::string& path, std::string& error) {
+  std::error_code code;
+  if (std::filesystem::is_directory(path, code)) {
+    error = "is a directory";
+    return false;
+  }
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  const std::string folder = parent.empty() ? "." : parent.string();
+  const bool exists = std::filesystem::exists(path, code);
+  if (::access(folder.c_str(), W_OK) != 0 || (exists && ::access(path.c_str(), W_OK) != 0)) {
+    error = std::string("cannot write file: ") + std::strerror(errno);
+    return false;
+  }
+  return true;
+}
+
+// PCL's convergence state as a reason: why ICP stopped.
+template <typename Icp>
+const char* convergedReason(Icp& icp) {
+  using State = pcl::registration::DefaultConvergenceCriteria<float>::ConvergenceState;
+  switch (icp.getConvergeCriteria()->getConvergenceState()) {
+    case State::CONVERGENCE_CRITERIA_TRANSFORM:
+      return "transformation_epsilon";
+    case State::CONVERGENCE_CRITERIA_ABS_MSE:
+      return "absolute_mse";
+    case State::CONVERGENCE_CRITERIA_REL_MSE:
+      return "relative_mse";
+    case State::CONVERGENCE_CRITERIA_ITERATIONS:
+      return "iteration_cap";
+    case State::CONVERGENCE_CRITERIA_FAILURE_AFTER_MAX_ITERATIONS:
+      return "iteration_cap_without_convergence";
+    case State::CONVERGENCE_CRITERIA_NO_CORRESPONDENCES:
+      return "not_enough_correspondences";
+    case State::CONVERGENCE_CRITERIA_NOT_CONVERGED:
+      return "not_converged";
+  }
+  return "unknown";
+}
+
 void printMatrix(const Eigen::Matrix4d& T) {
   for (int i = 0; i < 4; ++i) {
     std::printf("  %14.9f %14.9f %14.9f %14.9f\n", T(i, 0), T(i, 1), T(i, 2), T(i, 3));
@@ -76,14 +122,17 @@ int runIcp(const IcpOptions& options) {
   if (!target) return fail(options.target + ": " + error);
   Eigen::Matrix4d init = Eigen::Matrix4d::Identity();
   if (!options.init.empty()) {
-    const auto matrix = readMatrix(options.init, error);
+    const auto matrix = readRigidTransform(options.init, error);
     if (!matrix) return fail(options.init + ": " + error);
     init = *matrix;
   }
   std::optional<Eigen::Matrix4d> truth;
   if (!options.truth.empty()) {
-    truth = readMatrix(options.truth, error);
+    truth = readRigidTransform(options.truth, error);
     if (!truth) return fail(options.truth + ": " + error);
+  }
+  if (!options.output.empty() && !writable(options.output, error)) {
+    return fail(options.output + ": " + error);
   }
 
   const Cloud::Ptr source_points = finitePoints(*source->cloud);
@@ -130,6 +179,9 @@ int runIcp(const IcpOptions& options) {
   if (metric == Metric::kMixed) estimator->setTargetPrimitives(target_labels);
   int iteration = 0;
   int certified_steps = 0;
+  // The steps composed in double as ICP composes them in Scalar (final = step * final), each
+  // exactly rigid: the final pose without float's rounding.
+  Eigen::Matrix4d T_double = init;
   auto step_start = std::chrono::steady_clock::now();
   estimator->setCertificateCallback([&](const RegistrationResult& certificate) {
     const auto now = std::chrono::steady_clock::now();
@@ -137,11 +189,16 @@ int runIcp(const IcpOptions& options) {
     step_start = now;
     ++iteration;
     certified_steps += certificate.certified() ? 1 : 0;
+    const Eigen::Matrix4d step = certificate.T_target_source();
+    if (certificate.status != RegistrationStatus::kInvalidInput && step.allFinite()) {
+      T_double = step * T_double;
+    }
     std::printf(
         "iteration %3d: %7zu correspondences, cost %.6e, %s, %s, "
-        "%.2f ms (solve %.0f us)\n",
+        "%.2f ms (estimate %.0f us, of which solve %.0f us)\n",
         iteration, estimator->lastUsedCount(), certificate.cost, toString(certificate.status),
-        gapSummary(certificate).c_str(), step_ms, certificate.solve_time_us);
+        gapSummary(certificate).c_str(), step_ms, estimator->lastEstimateTimeUs(),
+        certificate.solve_time_us);
     if (!certificate.certified() && !certificate.reason.empty()) {
       std::printf("               %s\n", certificate.message().c_str());
     }
@@ -170,12 +227,13 @@ int runIcp(const IcpOptions& options) {
   icp.align(aligned, init.cast<float>());
   const double total_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  const Eigen::Matrix4d T = icp.getFinalTransformation().cast<double>();
+  const Eigen::Matrix4d T = T_double;
   const double fitness = icp.getFitnessScore(options.max_distance * options.max_distance);
+  const char* reason = convergedReason(icp);
 
-  std::cout << (icp.hasConverged() ? "converged" : "did not converge") << " after " << iteration
-            << " iterations (" << certified_steps << " certified), fitness " << fitness << ", "
-            << total_ms << " ms\nT_target_source =\n";
+  std::cout << (icp.hasConverged() ? "converged" : "did not converge") << " (" << reason
+            << ") after " << iteration << " iterations (" << certified_steps
+            << " certified), fitness " << fitness << ", " << total_ms << " ms\nT_target_source =\n";
   printMatrix(T);
   if (truth) {
     std::cout << "known T_target_source =\n";
@@ -198,6 +256,7 @@ int runIcp(const IcpOptions& options) {
   if (options.json) {
     nlohmann::json out = {{"transformation", matrixJson(T)},
                           {"converged", icp.hasConverged()},
+                          {"converged_reason", reason},
                           {"iterations", iteration},
                           {"fitness", fitness},
                           {"certified_steps", certified_steps},
@@ -208,7 +267,7 @@ int runIcp(const IcpOptions& options) {
           geodesicAngle(T.topLeftCorner<3, 3>(), truth->topLeftCorner<3, 3>()) * 180.0 / M_PI;
       out["translation_error"] = (T.topRightCorner<3, 1>() - truth->topRightCorner<3, 1>()).norm();
     }
-    std::cout << out.dump() << "\n";
+    std::cout << jsonLine(out) << "\n";
   }
   return 0;
 }
@@ -234,10 +293,10 @@ Command addIcpCommand(CLI::App& app) {
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
   command->add_option("--max-distance", options->max_distance, "Correspondence distance at most")
-      ->check(CLI::PositiveNumber)
+      ->check(positiveFinite())
       ->capture_default_str();
   command->add_option("--epsilon", options->epsilon, "Transformation epsilon (convergence)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(nonNegativeFinite())
       ->capture_default_str();
   auto* k = command
                 ->add_option("--normal-k", options->normal_k,
@@ -247,17 +306,17 @@ Command addIcpCommand(CLI::App& app) {
   command
       ->add_option("--normal-radius", options->normal_radius,
                    "Radius for normals and primitives instead of --normal-k")
-      ->check(CLI::PositiveNumber)
+      ->check(positiveFinite())
       ->excludes(k);
   command
       ->add_option("--plane-ratio", options->classify.plane_ratio,
                    "Primitives: a plane where l0 / l1 is below this (covariance eigenvalues)")
-      ->check(CLI::Range(0.0, 1.0))
+      ->check(finiteRange(0.0, 1.0))
       ->capture_default_str();
   command
       ->add_option("--line-ratio", options->classify.line_ratio,
                    "Primitives: a line where l1 / l2 is below this")
-      ->check(CLI::Range(0.0, 1.0))
+      ->check(finiteRange(0.0, 1.0))
       ->capture_default_str();
   command->add_option("--init", options->init, "Initial 4x4 T_target_source (text, row-major)");
   command->add_option("--truth", options->truth, "Known 4x4 T_target_source, to report the error");

@@ -3,12 +3,14 @@
 #include <exception>
 #include <vector>
 
+#include "certreg/version.hpp"
 #include "commands.hpp"
 
 namespace {
 
 int run(int argc, char** argv) {
   CLI::App app{"certreg: certified globally optimal 3D registration"};
+  app.set_version_flag("--version", "certreg " CERTREG_VERSION);
   app.require_subcommand(1);
   std::vector<certreg::app::Command> commands = {
       certreg::app::addSolveCommand(app), certreg::app::addGenerateCommand(app),

@@ -10,6 +10,7 @@
 
 #include "certreg/scene.hpp"
 #include "commands.hpp"
+#include "validators.hpp"
 
 namespace certreg::app {
 
@@ -94,20 +95,20 @@ Command addSceneCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_option("--seed", options->seed, "Random seed")->capture_default_str();
   command->add_option("--noise", options->noise, "Sampling noise (standard deviation)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(nonNegativeFinite())
       ->capture_default_str();
   command->add_option("--spacing", options->spacing, "Sampling step")
-      ->check(CLI::Range(0.01, 10.0))
+      ->check(finiteRange(0.01, 10.0))
       ->capture_default_str();
   command->add_option("--rotation", options->rotation_degrees, "Rotation of the true pose (deg)")
       ->capture_default_str();
   command
       ->add_option("--view-offset", options->view_offset,
                    "Scan centres at -offset and +offset along x (less overlap when larger)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(nonNegativeFinite())
       ->capture_default_str();
   command->add_option("--radius", options->radius, "Scan radius around each centre")
-      ->check(CLI::PositiveNumber)
+      ->check(positiveFinite())
       ->capture_default_str();
   return {command, [options] { return runScene(*options); }};
 }

@@ -7,6 +7,7 @@
 
 #include "commands.hpp"
 #include "soak.hpp"
+#include "validators.hpp"
 
 namespace certreg::app {
 
@@ -39,7 +40,7 @@ Command addSoakCommand(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
       "soak", "Random problems across the hard corners, each certificate checked independently");
   command->add_option("--problems", options->problems, "Number of problems")
-      ->check(CLI::PositiveNumber)
+      ->check(positiveFinite())
       ->capture_default_str();
   command->add_option("--seed", options->seed, "Random seed")->capture_default_str();
   command->add_option("--threads", options->threads, "Worker threads")

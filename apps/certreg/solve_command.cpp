@@ -22,7 +22,7 @@ struct SolveOptions {
 
 nlohmann::json toJson(const std::string& file, const RegistrationResult& result) {
   nlohmann::json out = certificateJson(result);
-  out["file"] = file;
+  out["file"] = printable(file);
   return out;
 }
 
@@ -71,6 +71,7 @@ int runSolve(const SolveOptions& options) {
       }
     }
     if (!error.empty()) {
+      error = printable(error);
       result.status = RegistrationStatus::kInvalidInput;
       std::cerr << error << "\n";
       exit_code = 2;
@@ -78,7 +79,7 @@ int runSolve(const SolveOptions& options) {
     if (options.json) {
       nlohmann::json out = toJson(path, result);
       if (!error.empty()) out["error"] = error;
-      std::cout << out.dump() << "\n";
+      std::cout << jsonLine(out) << "\n";
     } else if (error.empty()) {
       printSummary(path, result);
     }

@@ -10,3 +10,4 @@
 #include "certreg/so3.hpp"
 #include "certreg/synthetic.hpp"
 #include "certreg/verify.hpp"
+#include "certreg/version.hpp"

@@ -37,8 +37,14 @@ struct QuadraticForm {
   Matrix13d M = Matrix13d::Zero();  // symmetric PSD
   Eigen::Vector3d source_centre = Eigen::Vector3d::Zero();
   Eigen::Vector3d target_centre = Eigen::Vector3d::Zero();
-  int effective_count = 0;  // m_hat, eq. 18
-  FormErrorBound error;     ///< how far M may be from the exact form of the data
+  int effective_count = 0;  ///< m_hat, eq. 18
+  /// m_hat by kind: 3 a point, 2 a line, 1 a plane, and the ranks of information matrices
+  /// (correspondences of positive weight only).
+  int point_count = 0;
+  int line_count = 0;
+  int plane_count = 0;
+  int information_rank = 0;
+  FormErrorBound error;  ///< how far M may be from the exact form of the data
 
   /// Cost of a pose (caller's frames), evaluated through M.
   double cost(const Eigen::Matrix3d& R_target_source, const Eigen::Vector3d& t_target_source) const;
@@ -131,6 +137,10 @@ class QuadraticFormAccumulator {
   int block_terms_ = 0;
   int longest_block_ = 0;  // the most terms any block summed in double, for the error bound
   int effective_count_ = 0;
+  int point_count_ = 0;
+  int line_count_ = 0;
+  int plane_count_ = 0;
+  int information_rank_ = 0;
   std::int64_t additions_ = 0;  // of blocks and batch blocks to the total, for the error bound
 };
 
@@ -146,6 +156,9 @@ struct MarginalForm {
   Matrix10d Q = Matrix10d::Zero();
   Eigen::Matrix3d M_tt = Eigen::Matrix3d::Zero();
   Eigen::Vector3d M_tt_eigenvalues = Eigen::Vector3d::Zero();  ///< ascending
+  /// M_tt's inverse on the eigenvalues above tolerance * lambda_max(M_tt), zero on the others:
+  /// the minimum-norm solve where the translation is not observable.
+  Eigen::Matrix3d M_tt_pseudo_inverse = Eigen::Matrix3d::Zero();
   Eigen::Matrix<double, 3, 10> M_tr = Eigen::Matrix<double, 3, 10>::Zero();
   /// X = M_tt^-1 M_tr, so that the centred optimal translation is -X r~ (eq. 10).
   Eigen::Matrix<double, 3, 10> X = Eigen::Matrix<double, 3, 10>::Zero();
@@ -156,7 +169,9 @@ struct MarginalForm {
 /// lambda_min(M_tt) > tolerance * lambda_max(M_tt).
 MarginalForm marginalizeTranslation(const QuadraticForm& form, double tolerance);
 
-/// t*(R) of eq. 10 in the caller's frames (the centring folded back in).
+/// t*(R) of eq. 10 in the caller's frames (the centring folded back in). Where the translation
+/// is not observable, the centred translation is the minimum-norm one (zero along the
+/// directions M_tt does not see: the centroids matched there).
 Eigen::Vector3d optimalTranslation(const QuadraticForm& form, const MarginalForm& marginal,
                                    const Eigen::Matrix3d& R_target_source);
 

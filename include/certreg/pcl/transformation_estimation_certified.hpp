@@ -109,6 +109,9 @@ class TransformationEstimationCertified
   /// zero normal).
   std::size_t lastUsedCount() const;
   std::size_t lastSkippedCount() const;
+  /// The last estimate's whole time in microseconds: the correspondences accumulated into the
+  /// quadratic form, and the solve (whose own time is lastCertificate().solve_time_us).
+  double lastEstimateTimeUs() const;
 
   const RegistrationSettings& settings() const { return settings_; }
 
@@ -145,6 +148,7 @@ class TransformationEstimationCertified
   mutable RegistrationResult last_certificate_;
   mutable std::size_t last_used_ = 0;
   mutable std::size_t last_skipped_ = 0;
+  mutable double last_estimate_time_us_ = 0.0;
 };
 
 }  // namespace certreg

@@ -3,6 +3,7 @@
 #include <pcl/common/point_tests.h>
 #include <pcl/point_types.h>
 
+#include <chrono>
 #include <cmath>
 #include <optional>
 #include <string>
@@ -42,6 +43,13 @@ std::size_t TransformationEstimationCertified<PointSource, PointTarget, Scalar>:
     const {
   std::lock_guard<std::mutex> lock(mutex_);
   return last_skipped_;
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+double TransformationEstimationCertified<PointSource, PointTarget, Scalar>::lastEstimateTimeUs()
+    const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return last_estimate_time_us_;
 }
 
 template <typename PointSource, typename PointTarget, typename Scalar>
@@ -129,6 +137,7 @@ void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::estima
     const pcl::PointCloud<PointSource>& cloud_src, const pcl::PointCloud<PointTarget>& cloud_tgt,
     std::size_t count, const PairAt& pair_at, Matrix4& transformation_matrix,
     const std::string& input_error) const {
+  const auto start = std::chrono::steady_clock::now();
   RegistrationResult result;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -141,6 +150,8 @@ void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::estima
       result.reason = input_error;
     }
     last_certificate_ = result;
+    last_estimate_time_us_ =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
   }
   const Eigen::Matrix4d T = result.T_target_source();
   transformation_matrix = (result.status != RegistrationStatus::kInvalidInput && T.allFinite())
