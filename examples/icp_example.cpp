@@ -35,13 +35,10 @@ int main() {
             << icp.getFinalTransformation() << "\n";
   const bool nearest_ok = icp.hasConverged() && estimator->lastCertificate().certified();
 
-  using Labels = std::vector<certreg::PointPrimitive>;
   auto matching = std::make_shared<
       certreg::CorrespondenceEstimationByPrimitive<pcl::PointXYZ, pcl::PointXYZ>>();
-  matching->setSourcePrimitives(
-      std::make_shared<const Labels>(certreg::classifyPrimitives(*source)));
-  matching->setTargetPrimitives(
-      std::make_shared<const Labels>(certreg::classifyPrimitives(*target)));
+  matching->setSourcePrimitives(certreg::classifyPrimitives(*source));
+  matching->setTargetPrimitives(certreg::classifyPrimitives(*target));
   icp.setCorrespondenceEstimation(matching);
   icp.align(aligned);
   std::cout << "like-to-like: converged " << icp.hasConverged() << ", last step "

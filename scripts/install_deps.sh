@@ -1,12 +1,17 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages certreg builds and tests with (run as root); skips what is there.
-# With --hardening, also what scripts/check.sh needs (clang, libFuzzer, clang-tidy, clang-format).
+# With --hardening, also what scripts/check.sh needs (clang, libFuzzer, clang-tidy, clang-format);
+# with --benchmarks, Google Benchmark and the SDPA peer (docs/benchmarks.md).
 set -euo pipefail
 packages=(build-essential cmake ninja-build libeigen3-dev libgtest-dev libcli11-dev
           nlohmann-json3-dev libpcl-dev)
-if [[ "${1:-}" == "--hardening" ]]; then
-  packages+=(clang libclang-rt-14-dev clang-tidy clang-format)
-fi
+for option in "$@"; do
+  case "$option" in
+    --hardening) packages+=(clang libclang-rt-14-dev clang-tidy clang-format) ;;
+    --benchmarks) packages+=(libbenchmark-dev libsdpa-dev python3-matplotlib) ;;
+    *) echo "install_deps.sh: unknown option $option" >&2; exit 2 ;;
+  esac
+done
 missing=()
 for package in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" ||

@@ -48,6 +48,13 @@ class CorrespondenceEstimationByPrimitive
     target_primitives_ = std::move(primitives);
     target_trees_valid_ = false;
   }
+  /// The same from vectors, for example setSourcePrimitives(classifyPrimitives(*source)).
+  void setSourcePrimitives(std::vector<PointPrimitive> primitives) {
+    setSourcePrimitives(std::make_shared<const std::vector<PointPrimitive>>(std::move(primitives)));
+  }
+  void setTargetPrimitives(std::vector<PointPrimitive> primitives) {
+    setTargetPrimitives(std::make_shared<const std::vector<PointPrimitive>>(std::move(primitives)));
+  }
 
   void determineCorrespondences(pcl::Correspondences& correspondences,
                                 double max_distance) override {

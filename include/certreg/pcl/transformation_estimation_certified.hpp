@@ -88,6 +88,10 @@ class TransformationEstimationCertified
   void setTargetPrimitives(std::shared_ptr<const std::vector<PointPrimitive>> primitives) {
     target_primitives_ = std::move(primitives);
   }
+  /// The same from a vector, for example setTargetPrimitives(classifyPrimitives(*target)).
+  void setTargetPrimitives(std::vector<PointPrimitive> primitives) {
+    target_primitives_ = std::make_shared<const std::vector<PointPrimitive>>(std::move(primitives));
+  }
 
   void setMixedWeights(const MixedWeights& weights) { mixed_weights_ = weights; }
   const MixedWeights& mixedWeights() const { return mixed_weights_; }
