@@ -44,6 +44,8 @@ add_library(certreg
   src/so3.cpp
   src/registration.cpp
   src/certificate.cpp
+  src/dual_bound.cpp
+  src/recovery.cpp
   src/correspondence_file.cpp
   src/synthetic.cpp
   src/scene.cpp

@@ -9,7 +9,10 @@
 #include <limits>
 
 #include "certificate.hpp"
+#include "certreg/local_search.hpp"
 #include "certreg/so3.hpp"
+#include "dual_bound.hpp"
+#include "recovery.hpp"
 
 namespace certreg {
 
@@ -70,178 +73,12 @@ void setStatus(RegistrationResult& result, RegistrationStatus status, std::strin
 
 constexpr int kMinimumEffectiveCount = 7;     // paper sec. 5, after Ramalingam and Taguchi
 constexpr double kNearNullEigenvalue = 1e-8;  // of the normalised Z, for polishing
-
-double evaluate(const Matrix10d& Q, const Eigen::Matrix3d& R) {
-  const Vector10d r = homogeneousRotation(R);
-  return r.dot(Q * r);
-}
-
-// The same in extended precision, for the certificate.
-long double evaluateExtended(const Matrix10d& Q, const Eigen::Matrix3d& R) {
-  const Eigen::Matrix<long double, 10, 1> r = homogeneousRotation(R).cast<long double>();
-  return r.dot(Q.cast<long double>() * r);
-}
-
-// ||grad f(R exp([w]x))|| at w = 0.
-double gradientNorm(const Matrix10d& Q, const Eigen::Matrix3d& R) {
-  const Eigen::Matrix<double, 9, 1> g = (Q * homogeneousRotation(R)).head<9>();
-  Eigen::Vector3d gradient;
-  for (int a = 0; a < 3; ++a) {
-    const Eigen::Matrix3d RE = R * skew(Eigen::Vector3d::Unit(a));
-    gradient(a) = 2.0 * Eigen::Map<const Eigen::Matrix<double, 9, 1>>(RE.data()).dot(g);
-  }
-  return gradient.norm();
-}
-
-Eigen::Matrix3d unvec(const Eigen::Ref<const Eigen::Matrix<double, 9, 1>>& r) {
-  return Eigen::Map<const Eigen::Matrix3d>(r.data());
-}
-
-// Candidate rotation from a vector approximately proportional to r~ = [vec(R); 1].
-std::optional<Eigen::Matrix3d> dehomogenise(const Vector10d& v) {
-  if (!v.allFinite() || std::abs(v(9)) <= 1e-8 * v.norm()) return std::nullopt;
-  return projectToSO3(unvec(v.head<9>() / v(9)));
-}
-
-using Matrix10ld = Eigen::Matrix<long double, 10, 10>;
-
-// The bound gamma + 4 min(0, lambda_min(Z)) of some multipliers y, estimated: f(R) = gamma +
-// r~^T Z r~ for every rotation, since ||r~||^2 = 4 (notes sec. 3); Z formed in extended
-// precision, its spectrum computed in double. It ranks candidates; the certificate proves its
-// own bound from the chosen y (provedLowerBound).
-struct Bound {
-  long double value = -std::numeric_limits<long double>::infinity();
-  long double min_eigenvalue = 0.0L;
-  long double second_eigenvalue = 0.0L;
-  Eigen::VectorXd y;
-};
-
-Bound estimatedBound(const Matrix10d& Q, const SdpProblem& problem, const Eigen::VectorXd& y) {
-  Matrix10ld Z = Q.cast<long double>();
-  for (std::size_t k = 0; k < problem.A.size(); ++k) {
-    const long double yk = y(static_cast<Eigen::Index>(k));
-    for (const SparseSymmetricMatrix::Entry& e : problem.A[k].entries) {
-      Z(e.row, e.col) -= yk * e.value;
-      if (e.row != e.col) Z(e.col, e.row) -= yk * e.value;
-    }
-  }
-  // The homogenisation constraint was subtracted above as -gamma e10 e10^T.
-  const Eigen::SelfAdjointEigenSolver<Matrix10d> eigen(Z.cast<double>(), Eigen::EigenvaluesOnly);
-  Bound bound;
-  bound.min_eigenvalue = eigen.eigenvalues()(0);
-  bound.second_eigenvalue = eigen.eigenvalues()(1);
-  bound.value = y(y.size() - 1) + 4.0L * std::min(0.0L, bound.min_eigenvalue);
-  bound.y = y;
-  return bound;
-}
-
-// Dual polishing (notes sec. 3): the least-norm correction of the multipliers that puts r~ in
-// the null space of Z(y), i.e. sum_k y_k A_k r~ = Q r~, so that gamma = f(R). Directions u
-// (orthogonal to r~) along which Z is already about singular keep their Rayleigh quotient,
-// u^T dZ u = 0, so that the correction does not push them negative.
-Eigen::VectorXd polishMultipliers(const Matrix10d& Q, const SdpProblem& problem,
-                                  const Eigen::VectorXd& y, const Vector10d& r,
-                                  const std::vector<Vector10d>& near_null) {
-  const Eigen::Index m = y.size();
-  const Eigen::Index rows = 10 + static_cast<Eigen::Index>(near_null.size());
-  Eigen::MatrixXd B = Eigen::MatrixXd::Zero(rows, m);
-  Eigen::VectorXd residual = Eigen::VectorXd::Zero(rows);
-  for (Eigen::Index k = 0; k < m; ++k) {
-    const SparseSymmetricMatrix& A = problem.A[static_cast<std::size_t>(k)];
-    for (const SparseSymmetricMatrix::Entry& e : A.entries) {
-      B(e.row, k) += e.value * r(e.col);
-      if (e.row != e.col) B(e.col, k) += e.value * r(e.row);
-    }
-    for (std::size_t j = 0; j < near_null.size(); ++j) {
-      B(10 + static_cast<Eigen::Index>(j), k) = A.dot(near_null[j] * near_null[j].transpose());
-    }
-  }
-  residual.head<10>() = Q * r - B.topRows<10>() * y;
-  return y + B.completeOrthogonalDecomposition().solve(residual);
-}
-
-// The cheapest rotation at least a milliradian away from R_optimal that a local search from the
-// 24 rotations of the cube's symmetry group reaches; empty when every start returns to it.
-std::optional<Eigen::Matrix3d> cheapestDistinctRotation(const Matrix10d& Q,
-                                                        const Eigen::Matrix3d& R_optimal,
-                                                        int refinement_iterations) {
-  std::optional<Eigen::Matrix3d> cheapest;
-  double cheapest_cost = std::numeric_limits<double>::infinity();
-  for (int permutation = 0; permutation < 6; ++permutation) {
-    static constexpr int kAxes[6][3] = {{0, 1, 2}, {0, 2, 1}, {1, 0, 2},
-                                        {1, 2, 0}, {2, 0, 1}, {2, 1, 0}};
-    for (int signs = 0; signs < 8; ++signs) {
-      Eigen::Matrix3d start = Eigen::Matrix3d::Zero();
-      for (int i = 0; i < 3; ++i) start(i, kAxes[permutation][i]) = (signs >> i) & 1 ? -1.0 : 1.0;
-      if (start.determinant() < 0.0) continue;
-      const Eigen::Matrix3d R = refineRotation(Q, start, refinement_iterations);
-      const double cost = evaluate(Q, R);
-      if (geodesicAngle(R, R_optimal) > 1e-3 && cost < cheapest_cost) {
-        cheapest = R;
-        cheapest_cost = cost;
-      }
-    }
-  }
-  return cheapest;
-}
+// A near-null direction is kept for polishing when this much of it is orthogonal to r~.
+constexpr double kNearNullOrthogonal = 0.5;
+// The uniqueness search: once around the pose, once more if it found a cheaper rotation.
+constexpr int kUniquenessSearches = 2;
 
 }  // namespace
-
-Eigen::Matrix3d refineRotation(const Matrix10d& Q, const Eigen::Matrix3d& R_initial,
-                               int max_iterations) {
-  const Eigen::Matrix<double, 9, 9> Q_rr = Q.topLeftCorner<9, 9>();
-  Eigen::Matrix3d R = R_initial;
-  double cost = evaluate(Q, R);
-  const double cost_resolution = 64.0 * std::numeric_limits<double>::epsilon() * Q.norm();
-  for (int iteration = 0; iteration < max_iterations; ++iteration) {
-    // f(R exp([w]x)): gradient 2 J^T g and Hessian 2 J^T Q_rr J + 2 g^T d2r, with
-    // J_a = vec(R [e_a]x), d2r_ab = vec(R ([e_a]x [e_b]x + [e_b]x [e_a]x) / 2), g = (Q r~)_{1:9}.
-    const Vector10d r = homogeneousRotation(R);
-    const Eigen::Matrix<double, 9, 1> g = (Q * r).head<9>();
-    Eigen::Matrix3d generators[3];
-    Eigen::Matrix<double, 9, 3> J;
-    for (int a = 0; a < 3; ++a) {
-      generators[a] = skew(Eigen::Vector3d::Unit(a));
-      const Eigen::Matrix3d RE = R * generators[a];
-      J.col(a) = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(RE.data());
-    }
-    const Eigen::Vector3d gradient = 2.0 * J.transpose() * g;
-    Eigen::Matrix3d hessian = 2.0 * J.transpose() * Q_rr * J;
-    for (int a = 0; a < 3; ++a) {
-      for (int b = 0; b < 3; ++b) {
-        const Eigen::Matrix3d second =
-            0.5 * R * (generators[a] * generators[b] + generators[b] * generators[a]);
-        hessian(a, b) += 2.0 * Eigen::Map<const Eigen::Matrix<double, 9, 1>>(second.data()).dot(g);
-      }
-    }
-    // Levenberg safeguard when the Hessian is not positive definite.
-    const double smallest =
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(hessian, Eigen::EigenvaluesOnly)
-            .eigenvalues()(0);
-    const double scale = std::max(hessian.norm(), std::numeric_limits<double>::min());
-    if (smallest <= 1e-12 * scale) hessian.diagonal().array() += 1e-6 * scale - smallest;
-    Eigen::Vector3d step = -hessian.ldlt().solve(gradient);
-    // Accept a step that lowers the cost or, where the cost no longer resolves the change
-    // (near a zero-cost optimum), one that does not raise it and shrinks the gradient. Steps
-    // below 1e-15 rad move R by rounding only and are not tried (the 20 halvings down to them at
-    // the optimum took a fifth of a whole solve at m = 10).
-    bool accepted = false;
-    for (int halving = 0; halving < 20 && step.allFinite() && step.norm() >= 1e-15;
-         ++halving, step *= 0.5) {
-      const Eigen::Matrix3d candidate = projectToSO3(R * expSO3(step));
-      const double candidate_cost = evaluate(Q, candidate);
-      if (candidate_cost < cost || (candidate_cost <= cost + cost_resolution &&
-                                    gradientNorm(Q, candidate) < gradient.norm())) {
-        accepted = true;
-        R = candidate;
-        cost = candidate_cost;
-        break;
-      }
-    }
-    if (!accepted) break;
-  }
-  return R;
-}
 
 Registration::Registration(RegistrationSettings settings)
     : settings_(settings), sdp_solver_(settings.sdp) {}
@@ -360,135 +197,166 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
   return result;
 }
 
-RegistrationResult Registration::certifySolution(const QuadraticForm& form,
-                                                 const MarginalForm& marginal, const Matrix10d& Q,
-                                                 double scale, const SdpProblem& problem,
-                                                 const SdpSolution& solution) const {
-  RegistrationResult result = resultFor(form, settings_.relaxation);
-  auto finish = [&](RegistrationStatus status, std::string reason) {
-    setStatus(result, status, std::move(reason));
-    return result;
-  };
-  result.iterations = solution.iterations;
-  result.sdp_status = solution.status;
-  if (solution.status == SdpStatus::kInvalidProblem) {  // buildRelaxation's never is
-    return finish(RegistrationStatus::kSolverFailed, "SDP solver failed: invalid_problem");
-  }
+namespace {
 
-  // Recovery (eq. 17): the null vector of Z*, dehomogenised, projected onto SO(3) and refined
-  // locally; the leading eigenvector of X* (the same at a tight optimum) is the other candidate,
-  // tried when the first is not certified.
+// The rotation recovered from an SDP solution, its cost f(R) for the normalised Q, and the best
+// estimated bound found for it.
+struct Recovered {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  long double cost = std::numeric_limits<long double>::infinity();
+  Bound bound;
+};
+
+// Whether the estimated bound would certify the cost, in the normalised units (it decides how
+// far recovery and the uniqueness search go; the certificate itself is proved, certify()).
+bool estimateCertifies(long double cost, const Bound& bound, const RegistrationSettings& settings) {
+  if (!std::isfinite(static_cast<double>(cost))) return false;
+  const long double gap = cost - bound.value;
+  return gap <= settings.certify_relative_gap * cost || gap <= settings.certify_absolute_gap;
+}
+
+// Recovery (eq. 17): the null vector of Z*, dehomogenised, projected onto SO(3) and refined
+// locally, with the multipliers polished for it; when that does not certify, the leading
+// eigenvector of X* (the same at a tight optimum), else the linear solution and the identity,
+// and the solver's own multipliers as well.
+Recovered recoverRotation(const Matrix10d& Q, const SdpProblem& problem,
+                          const SdpSolution& solution, const RegistrationSettings& settings) {
   const bool have_solution = solution.S.allFinite() && solution.X.allFinite();
   const bool have_multipliers = have_solution && solution.y.allFinite() &&
                                 solution.y.size() == static_cast<Eigen::Index>(problem.A.size());
   Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_Z;
   if (have_solution) eigen_Z.compute(Matrix10d(solution.S));
-  long double cost = std::numeric_limits<long double>::infinity();
+  Recovered recovered;
   auto consider = [&](const Eigen::Matrix3d& candidate) {
-    const Eigen::Matrix3d R = refineRotation(Q, candidate, settings_.refinement_iterations);
+    const Eigen::Matrix3d R = refineRotation(Q, candidate, settings.refinement_iterations);
     const long double candidate_cost = evaluateExtended(Q, R);
-    if (candidate_cost < cost) {
-      cost = candidate_cost;
-      result.R_target_source = R;
+    if (candidate_cost < recovered.cost) {
+      recovered.cost = candidate_cost;
+      recovered.R = R;
     }
   };
   // The bound for the current rotation (notes sec. 3), from the multipliers polished for it.
   auto polishedBound = [&] {
     Bound polished_bound;
     if (!have_multipliers) return polished_bound;
-    const Vector10d r = homogeneousRotation(result.R_target_source);
+    const Vector10d r = homogeneousRotation(recovered.R);
     std::vector<Vector10d> near_null;
     const Vector10d r_unit = r.normalized();
     for (int i = 0; i < 10 && eigen_Z.eigenvalues()(i) <= kNearNullEigenvalue; ++i) {
       Vector10d u = eigen_Z.eigenvectors().col(i);
       u -= u.dot(r_unit) * r_unit;
-      if (u.norm() > 0.5) near_null.push_back(u.normalized());
+      if (u.norm() > kNearNullOrthogonal) near_null.push_back(u.normalized());
     }
     const Eigen::VectorXd polished = polishMultipliers(Q, problem, solution.y, r, near_null);
     if (polished.allFinite()) polished_bound = estimatedBound(Q, problem, polished);
     return polished_bound;
   };
-  auto certifies = [&](const Bound& candidate_bound) {
-    if (!std::isfinite(static_cast<double>(cost))) return false;
-    const long double gap = cost - candidate_bound.value;
-    return gap <= settings_.certify_relative_gap * cost || gap <= settings_.certify_absolute_gap;
-  };
   if (have_solution) {
     if (const auto R = dehomogenise(eigen_Z.eigenvectors().col(0))) consider(*R);
   }
-  Bound bound = polishedBound();
-  if (!certifies(bound)) {
-    // Not certified yet: the other candidates, then the solver's own multipliers as well.
-    bool have_candidate = std::isfinite(static_cast<double>(cost));
-    if (have_solution) {
-      const Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_X(Matrix10d(solution.X));
-      if (const auto R = dehomogenise(eigen_X.eigenvectors().col(9))) {
-        consider(*R);
-        have_candidate = true;
-      }
-    }
-    if (!have_candidate) {
-      if (const auto R = linearRotation(Q)) consider(*R);
-      consider(Eigen::Matrix3d::Identity());
-    }
-    bound = polishedBound();
-    if (have_multipliers) {
-      const Bound solver_bound = estimatedBound(Q, problem, solution.y);
-      if (solver_bound.value > bound.value) bound = solver_bound;
+  recovered.bound = polishedBound();
+  if (estimateCertifies(recovered.cost, recovered.bound, settings)) return recovered;
+  bool have_candidate = std::isfinite(static_cast<double>(recovered.cost));
+  if (have_solution) {
+    const Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_X(Matrix10d(solution.X));
+    if (const auto R = dehomogenise(eigen_X.eigenvectors().col(9))) {
+      consider(*R);
+      have_candidate = true;
     }
   }
-  result.t_target_source = optimalTranslation(form, marginal, result.R_target_source);
+  if (!have_candidate) {
+    if (const auto R = linearRotation(Q)) consider(*R);
+    consider(Eigen::Matrix3d::Identity());
+  }
+  recovered.bound = polishedBound();
+  if (have_multipliers) {
+    const Bound solver_bound = estimatedBound(Q, problem, solution.y);
+    if (solver_bound.value > recovered.bound.value) recovered.bound = solver_bound;
+  }
+  return recovered;
+}
 
-  // Not unique: another rotation reaches the optimal cost within the certificate's tolerance.
-  // Searched for when Z has a second null direction (alone not enough: strict complementarity
-  // may fail at a unique optimum, and noise-free problems have many), and when the bound does
-  // not certify: at two tied minima Z* has two null directions, but an SDP solved to 1e-9 may
-  // leave the second eigenvalue above the tolerance. When the search finds a cheaper rotation
-  // instead (a loose relaxation), that one is the pose, and the search runs once more around it:
-  // the pose's own tied twin decides uniqueness, not the dearer rotation it replaced.
-  const double cost_tolerance = std::max(settings_.certify_relative_gap * static_cast<double>(cost),
-                                         settings_.certify_absolute_gap);
-  const bool second_null_direction = bound.second_eigenvalue <= settings_.degeneracy_tolerance;
-  bool rotation_unique = true;
-  if (settings_.check_uniqueness && std::isfinite(static_cast<double>(bound.value)) &&
-      (second_null_direction || !certifies(bound))) {
-    for (int search = 0; search < 2; ++search) {
-      const auto other =
-          cheapestDistinctRotation(Q, result.R_target_source, settings_.refinement_iterations);
-      if (!other) break;
-      const long double other_cost = evaluateExtended(Q, *other);
-      if (other_cost < cost - cost_tolerance) {
-        result.R_target_source = *other;
-        result.t_target_source = optimalTranslation(form, marginal, *other);
-        cost = other_cost;
-        continue;
-      }
-      rotation_unique = other_cost > cost + cost_tolerance;
-      break;
+enum class Uniqueness { kUnique, kSecondNullDirection, kTiedRotation };
+
+// Not unique: another rotation reaches the optimal cost within the certificate's tolerance.
+// Searched for when Z has a second null direction (alone not enough: strict complementarity
+// may fail at a unique optimum, and noise-free problems have many), and when the bound does
+// not certify: at two tied minima Z* has two null directions, but an SDP solved to 1e-9 may
+// leave the second eigenvalue above the tolerance. When the search finds a cheaper rotation
+// instead (a loose relaxation), that one becomes the pose, and the search runs once more around
+// it: the pose's own tied twin decides uniqueness, not the dearer rotation it replaced.
+Uniqueness checkUniqueness(const Matrix10d& Q, const RegistrationSettings& settings,
+                           Recovered& recovered) {
+  const double cost_tolerance =
+      std::max(settings.certify_relative_gap * static_cast<double>(recovered.cost),
+               settings.certify_absolute_gap);
+  const bool second_null_direction =
+      recovered.bound.second_eigenvalue <= settings.degeneracy_tolerance;
+  if (!settings.check_uniqueness || !std::isfinite(static_cast<double>(recovered.bound.value)) ||
+      (!second_null_direction && estimateCertifies(recovered.cost, recovered.bound, settings))) {
+    return Uniqueness::kUnique;
+  }
+  for (int search = 0; search < kUniquenessSearches; ++search) {
+    const auto other = cheapestDistinctRotation(Q, recovered.R, settings.refinement_iterations);
+    if (!other) break;
+    const long double other_cost = evaluateExtended(Q, *other);
+    if (other_cost < recovered.cost - cost_tolerance) {
+      recovered.R = *other;
+      recovered.cost = other_cost;
+      continue;
     }
+    if (other_cost > recovered.cost + cost_tolerance) break;
+    return second_null_direction ? Uniqueness::kSecondNullDirection : Uniqueness::kTiedRotation;
   }
-  result.min_eigenvalue = static_cast<double>(bound.min_eigenvalue) * scale;
-  result.second_eigenvalue = static_cast<double>(bound.second_eigenvalue) * scale;
-  result.cost = static_cast<double>(cost) * scale;
-  certify(form, marginal, problem, bound.y, scale, bound.min_eigenvalue, result);
-  if (!rotation_unique) {
+  return Uniqueness::kUnique;
+}
+
+// The status from the uniqueness search, the proved certificate and the solver's status.
+void classify(Uniqueness uniqueness, SdpStatus sdp_status, RegistrationResult& result) {
+  if (uniqueness != Uniqueness::kUnique) {
     result.certified_by = CertifiedBy::kNone;
-    return finish(RegistrationStatus::kDegenerate,
-                  second_null_direction
-                      ? "rotation not unique: second eigenvalue of Z is about zero"
-                      : "rotation not unique: a distinct rotation reaches the same cost");
+    setStatus(result, RegistrationStatus::kDegenerate,
+              uniqueness == Uniqueness::kSecondNullDirection
+                  ? "rotation not unique: second eigenvalue of Z is about zero"
+                  : "rotation not unique: a distinct rotation reaches the same cost");
+  } else if (result.certified_by != CertifiedBy::kNone) {
+    setStatus(result, RegistrationStatus::kCertified, "");
+  } else if (sdp_status == SdpStatus::kNumericalFailure ||
+             sdp_status == SdpStatus::kPrimalInfeasible ||
+             sdp_status == SdpStatus::kDualInfeasible) {
+    setStatus(result, RegistrationStatus::kSolverFailed,
+              std::string("SDP solver failed: ") + toString(sdp_status));
+  } else {
+    setStatus(result, RegistrationStatus::kNotCertified,
+              "relaxation not tight: the lower bound leaves a relative gap of " +
+                  std::to_string(result.relative_gap));
   }
-  if (result.certified_by != CertifiedBy::kNone) return finish(RegistrationStatus::kCertified, "");
-  const bool solver_failed = solution.status == SdpStatus::kNumericalFailure ||
-                             solution.status == SdpStatus::kPrimalInfeasible ||
-                             solution.status == SdpStatus::kDualInfeasible;
-  if (solver_failed) {
-    return finish(RegistrationStatus::kSolverFailed,
-                  std::string("SDP solver failed: ") + toString(solution.status));
+}
+
+}  // namespace
+
+RegistrationResult Registration::certifySolution(const QuadraticForm& form,
+                                                 const MarginalForm& marginal, const Matrix10d& Q,
+                                                 double scale, const SdpProblem& problem,
+                                                 const SdpSolution& solution) const {
+  RegistrationResult result = resultFor(form, settings_.relaxation);
+  result.iterations = solution.iterations;
+  result.sdp_status = solution.status;
+  if (solution.status == SdpStatus::kInvalidProblem) {  // buildRelaxation's never is
+    setStatus(result, RegistrationStatus::kSolverFailed, "SDP solver failed: invalid_problem");
+    return result;
   }
-  return finish(RegistrationStatus::kNotCertified,
-                "relaxation not tight: the lower bound leaves a relative gap of " +
-                    std::to_string(result.relative_gap));
+  Recovered recovered = recoverRotation(Q, problem, solution, settings_);
+  const Uniqueness uniqueness = checkUniqueness(Q, settings_, recovered);
+  result.R_target_source = recovered.R;
+  result.t_target_source = optimalTranslation(form, marginal, recovered.R);
+  result.min_eigenvalue = static_cast<double>(recovered.bound.min_eigenvalue) * scale;
+  result.second_eigenvalue = static_cast<double>(recovered.bound.second_eigenvalue) * scale;
+  result.cost = static_cast<double>(recovered.cost) * scale;
+  certify(form, marginal, problem, recovered.bound.y, scale, recovered.bound.min_eigenvalue,
+          result);
+  classify(uniqueness, solution.status, result);
+  return result;
 }
 
 void Registration::certify(const QuadraticForm& form, const MarginalForm& marginal,
@@ -518,13 +386,6 @@ void Registration::certify(const QuadraticForm& form, const MarginalForm& margin
   } else if (gap <= settings_.certify_absolute_gap * static_cast<long double>(scale)) {
     result.certified_by = CertifiedBy::kAbsoluteFloor;
   }
-}
-
-std::optional<Eigen::Matrix3d> linearRotation(const Matrix10d& Q) {
-  const Eigen::Matrix<double, 9, 1> r_free =
-      -Q.topLeftCorner<9, 9>().completeOrthogonalDecomposition().solve(Q.topRightCorner<9, 1>());
-  if (!r_free.allFinite()) return std::nullopt;
-  return projectToSO3(unvec(r_free));
 }
 
 }  // namespace certreg

@@ -196,7 +196,9 @@ TEST(ProvedLowerBound, AccountsForANegativeEigenvalueItIsNotTold) {
   const long double q99 = Q(9, 9);
   const long double schur =
       q99 - Q.block<1, 9>(9, 0) * Q.topLeftCorner<9, 9>().inverse() * Q.block<9, 1>(0, 9);
-  for (const long double excess : {1e-3L, 1e-9L, 1e-15L}) {
+  // 1e-18 is below 160 u' ||Z||, a first-order allowance for an eigensolver's rounding: the
+  // proof must refuse what such an allowance would let through.
+  for (const long double excess : {1e-3L, 1e-9L, 1e-15L, 1e-18L}) {
     const long double gamma = schur + excess * marginal.Q.norm();
     y(y.size() - 1) = static_cast<double>(gamma);
     Eigen::Matrix<long double, 10, 10> Z = Q;

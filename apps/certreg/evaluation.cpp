@@ -12,6 +12,7 @@
 #include <thread>
 #include <tuple>
 
+#include "certreg/local_search.hpp"
 #include "certreg/quadratic_form.hpp"
 #include "certreg/synthetic.hpp"
 
