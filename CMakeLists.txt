@@ -46,10 +46,7 @@ add_library(certreg
   src/certificate.cpp
   src/dual_bound.cpp
   src/recovery.cpp
-  src/correspondence_file.cpp
-  src/synthetic.cpp
-  src/scene.cpp
-  src/verify.cpp)
+)
 add_library(certreg::certreg ALIAS certreg)
 target_compile_features(certreg PUBLIC cxx_std_17)
 configure_file(cmake/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/certreg/version.hpp @ONLY)
@@ -59,6 +56,17 @@ target_include_directories(certreg PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(certreg PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
 set_target_properties(certreg PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME certreg)
+
+# The tools around the solver: correspondence files, the synthetic generator, scenes and the
+# independent certificate check, for the CLI, the tests and the fuzzers.
+add_library(certreg_tools
+  src/tools/correspondence_file.cpp
+  src/tools/synthetic.cpp
+  src/tools/scene.cpp
+  src/tools/verify.cpp)
+add_library(certreg::tools ALIAS certreg_tools)
+target_link_libraries(certreg_tools PUBLIC certreg PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
+set_target_properties(certreg_tools PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME tools)
 
 # The PCL adapter: a TransformationEstimation and primitive classification, instantiated here
 # for the common point types.
@@ -97,7 +105,7 @@ if(CERTREG_BUILD_FUZZERS)
 endif()
 
 include(CMakePackageConfigHelpers)
-set(CERTREG_INSTALLED_TARGETS certreg)
+set(CERTREG_INSTALLED_TARGETS certreg certreg_tools)
 if(CERTREG_BUILD_PCL)
   list(APPEND CERTREG_INSTALLED_TARGETS certreg_pcl)
 endif()

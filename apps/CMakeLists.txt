@@ -6,14 +6,14 @@ find_package(Threads REQUIRED)
 # can check it.
 add_library(certreg_evaluation STATIC certreg/evaluation.cpp certreg/soak.cpp)
 target_include_directories(certreg_evaluation PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/certreg)
-target_link_libraries(certreg_evaluation PUBLIC certreg::certreg certreg_oracle Threads::Threads
+target_link_libraries(certreg_evaluation PUBLIC certreg::tools certreg_oracle Threads::Threads
   PRIVATE certreg_warnings)
 
 add_executable(certreg_app certreg/main.cpp certreg/solve_command.cpp
   certreg/generate_command.cpp certreg/eval_command.cpp certreg/soak_command.cpp
   certreg/certificate_json.cpp)
 set_target_properties(certreg_app PROPERTIES OUTPUT_NAME certreg)
-target_link_libraries(certreg_app PRIVATE certreg::certreg certreg_evaluation CLI11::CLI11
+target_link_libraries(certreg_app PRIVATE certreg::tools certreg_evaluation CLI11::CLI11
   nlohmann_json::nlohmann_json certreg_warnings)
 if(CERTREG_BUILD_PCL)
   # certreg icp and certreg scene: the PCL side of the tool.

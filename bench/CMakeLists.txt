@@ -1,7 +1,7 @@
 find_package(benchmark REQUIRED)
 
 add_executable(certreg_bench certreg_bench.cpp)
-target_link_libraries(certreg_bench PRIVATE certreg::certreg benchmark::benchmark certreg_warnings)
+target_link_libraries(certreg_bench PRIVATE certreg::tools benchmark::benchmark certreg_warnings)
 target_compile_definitions(certreg_bench PRIVATE
   CERTREG_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 
@@ -27,7 +27,7 @@ endif()
 if(CERTREG_BUILD_PCL)
   find_package(PCL 1.10 REQUIRED COMPONENTS features)
   add_executable(certreg_pcl_bench pcl_bench.cpp)
-  target_link_libraries(certreg_pcl_bench PRIVATE certreg::pcl pcl_features benchmark::benchmark
+  target_link_libraries(certreg_pcl_bench PRIVATE certreg::pcl certreg::tools pcl_features benchmark::benchmark
     certreg_warnings)
   # GCC 12 reports false array-bounds positives in Eigen's SSE loads inside PCL's SVD estimator.
   target_compile_options(certreg_pcl_bench PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>)

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "certreg/certreg.hpp"
+#include "certreg/tools/synthetic.hpp"
 
 #ifdef CERTREG_HAVE_SDPA
 #include <sdpa_call.h>

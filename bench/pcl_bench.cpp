@@ -17,7 +17,7 @@
 #include "certreg/pcl/correspondence_estimation_by_primitive.hpp"
 #include "certreg/pcl/primitives.hpp"
 #include "certreg/pcl/transformation_estimation_certified.hpp"
-#include "certreg/scene.hpp"
+#include "certreg/tools/scene.hpp"
 
 namespace {
 

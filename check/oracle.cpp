@@ -7,7 +7,7 @@
 #include <algorithm>
 
 #include "certreg/so3.hpp"
-#include "certreg/synthetic.hpp"
+#include "certreg/tools/synthetic.hpp"
 
 namespace certreg::oracle {
 

@@ -8,8 +8,8 @@
 #include <sstream>
 #include <string>
 
-#include "certreg/correspondence_file.hpp"
 #include "certreg/registration.hpp"
+#include "certreg/tools/correspondence_file.hpp"
 
 namespace {
 

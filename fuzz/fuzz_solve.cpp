@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "certreg/registration.hpp"
-#include "certreg/verify.hpp"
+#include "certreg/tools/verify.hpp"
 
 namespace {
 

@@ -87,7 +87,8 @@ Eigen::Matrix3d refineRotation(const Matrix10d& Q, const Eigen::Matrix3d& R_init
   const Eigen::Matrix<double, 9, 9> Q_rr = Q.topLeftCorner<9, 9>();
   Eigen::Matrix3d R = R_initial;
   double cost = evaluate(Q, R);
-  const double cost_resolution = kCostResolution * std::numeric_limits<double>::epsilon() * Q.norm();
+  const double cost_resolution =
+      kCostResolution * std::numeric_limits<double>::epsilon() * Q.norm();
   for (int iteration = 0; iteration < max_iterations; ++iteration) {
     // f(R exp([w]x)): gradient 2 J^T g and Hessian 2 J^T Q_rr J + 2 g^T d2r, with
     // J_a = vec(R [e_a]x), d2r_ab = vec(R ([e_a]x [e_b]x + [e_b]x [e_a]x) / 2), g = (Q r~)_{1:9}.

@@ -10,7 +10,7 @@ add_executable(certreg_tests
   test_bad_input.cpp
   test_correspondence_file.cpp
   test_certificate.cpp)
-target_link_libraries(certreg_tests PRIVATE certreg::certreg certreg_oracle GTest::gtest_main
+target_link_libraries(certreg_tests PRIVATE certreg::tools certreg_oracle GTest::gtest_main
   certreg_warnings)
 # The accumulation kernels are tested one by one through their internal header.
 target_include_directories(certreg_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
@@ -41,7 +41,7 @@ endif()
 if(CERTREG_BUILD_PCL)
   find_package(PCL 1.10 REQUIRED COMPONENTS io features)
   add_executable(certreg_pcl_tests test_pcl.cpp)
-  target_link_libraries(certreg_pcl_tests PRIVATE certreg::pcl pcl_io pcl_features
+  target_link_libraries(certreg_pcl_tests PRIVATE certreg::pcl certreg::tools pcl_io pcl_features
     GTest::gtest_main certreg_warnings)
   # GCC 12 reports false array-bounds positives in Eigen's SSE loads inside PCL's SVD estimator.
   target_compile_options(certreg_pcl_tests PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>)

@@ -4,7 +4,7 @@
 #include <limits>
 
 #include "certreg/registration.hpp"
-#include "certreg/synthetic.hpp"
+#include "certreg/tools/synthetic.hpp"
 
 namespace certreg {
 namespace {

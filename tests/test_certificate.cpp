@@ -7,8 +7,8 @@
 
 #include "certificate.hpp"
 #include "certreg/registration.hpp"
-#include "certreg/synthetic.hpp"
-#include "certreg/verify.hpp"
+#include "certreg/tools/synthetic.hpp"
+#include "certreg/tools/verify.hpp"
 #include "oracle.hpp"
 #include "rounding.hpp"
 

@@ -2,8 +2,8 @@
 
 #include <sstream>
 
-#include "certreg/correspondence_file.hpp"
-#include "certreg/synthetic.hpp"
+#include "certreg/tools/correspondence_file.hpp"
+#include "certreg/tools/synthetic.hpp"
 
 namespace certreg {
 namespace {

@@ -9,8 +9,8 @@
 #include <thread>
 #include <vector>
 
-#include "certreg/correspondence_file.hpp"
-#include "certreg/synthetic.hpp"
+#include "certreg/tools/correspondence_file.hpp"
+#include "certreg/tools/synthetic.hpp"
 #include "evaluation.hpp"
 #include "soak.hpp"
 

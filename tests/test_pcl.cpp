@@ -14,8 +14,8 @@
 
 #include "certreg/pcl/primitives.hpp"
 #include "certreg/pcl/transformation_estimation_certified.hpp"
-#include "certreg/scene.hpp"
 #include "certreg/so3.hpp"
+#include "certreg/tools/scene.hpp"
 
 namespace certreg {
 namespace {

@@ -8,7 +8,7 @@
 
 #include "accumulation_kernels.hpp"
 #include "certreg/quadratic_form.hpp"
-#include "certreg/synthetic.hpp"
+#include "certreg/tools/synthetic.hpp"
 #include "oracle.hpp"
 
 namespace certreg {

@@ -4,7 +4,7 @@
 
 #include "certreg/registration.hpp"
 #include "certreg/so3.hpp"
-#include "certreg/synthetic.hpp"
+#include "certreg/tools/synthetic.hpp"
 #include "oracle.hpp"
 
 namespace certreg {

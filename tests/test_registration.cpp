@@ -4,12 +4,12 @@
 #include <fstream>
 #include <random>
 
-#include "certreg/correspondence_file.hpp"
 #include "certreg/registration.hpp"
-#include "certreg/scene.hpp"
 #include "certreg/so3.hpp"
-#include "certreg/synthetic.hpp"
-#include "certreg/verify.hpp"
+#include "certreg/tools/correspondence_file.hpp"
+#include "certreg/tools/scene.hpp"
+#include "certreg/tools/synthetic.hpp"
+#include "certreg/tools/verify.hpp"
 #include "oracle.hpp"
 
 namespace certreg {

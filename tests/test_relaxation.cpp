@@ -12,7 +12,7 @@
 #include "certreg/quadratic_form.hpp"
 #include "certreg/relaxation.hpp"
 #include "certreg/sdp_solver.hpp"
-#include "certreg/synthetic.hpp"
+#include "certreg/tools/synthetic.hpp"
 
 namespace certreg {
 namespace {

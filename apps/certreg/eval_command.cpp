@@ -11,7 +11,7 @@
 #include <thread>
 #include <vector>
 
-#include "certreg/correspondence_file.hpp"
+#include "certreg/tools/correspondence_file.hpp"
 #include "commands.hpp"
 #include "evaluation.hpp"
 

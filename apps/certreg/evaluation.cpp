@@ -14,7 +14,7 @@
 
 #include "certreg/local_search.hpp"
 #include "certreg/quadratic_form.hpp"
-#include "certreg/synthetic.hpp"
+#include "certreg/tools/synthetic.hpp"
 
 namespace certreg::eval {
 

@@ -4,8 +4,8 @@
 #include <random>
 #include <string>
 
-#include "certreg/correspondence_file.hpp"
-#include "certreg/synthetic.hpp"
+#include "certreg/tools/correspondence_file.hpp"
+#include "certreg/tools/synthetic.hpp"
 #include "commands.hpp"
 #include "validators.hpp"
 

@@ -8,7 +8,7 @@
 #include <random>
 #include <string>
 
-#include "certreg/scene.hpp"
+#include "certreg/tools/scene.hpp"
 #include "commands.hpp"
 #include "validators.hpp"
 

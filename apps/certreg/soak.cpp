@@ -11,8 +11,8 @@
 #include <thread>
 
 #include "certreg/so3.hpp"
-#include "certreg/synthetic.hpp"
-#include "certreg/verify.hpp"
+#include "certreg/tools/synthetic.hpp"
+#include "certreg/tools/verify.hpp"
 #include "oracle.hpp"
 
 namespace certreg::soak {

@@ -6,8 +6,8 @@
 #include <vector>
 
 #include "certificate_json.hpp"
-#include "certreg/correspondence_file.hpp"
 #include "certreg/registration.hpp"
+#include "certreg/tools/correspondence_file.hpp"
 #include "commands.hpp"
 
 namespace certreg::app {

@@ -1,4 +1,4 @@
-#include "certreg/synthetic.hpp"
+#include "certreg/tools/synthetic.hpp"
 
 #include <Eigen/Geometry>
 

@@ -1,4 +1,4 @@
-#include "certreg/verify.hpp"
+#include "certreg/tools/verify.hpp"
 
 #include <Eigen/LU>
 #include <algorithm>

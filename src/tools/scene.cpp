@@ -1,4 +1,4 @@
-#include "certreg/scene.hpp"
+#include "certreg/tools/scene.hpp"
 
 #include <cmath>
 

@@ -1,4 +1,4 @@
-#include "certreg/correspondence_file.hpp"
+#include "certreg/tools/correspondence_file.hpp"
 
 #include <cerrno>
 #include <cstdlib>
