@@ -82,7 +82,7 @@ int informationRank(const Eigen::Matrix3d& information) {
           .eigenvalues();
   const double largest = eigenvalues(2);
   int rank = 0;
-  for (int i = 0; i < 3; ++i) rank += eigenvalues(i) > 1e-12 * largest ? 1 : 0;
+  for (int i = 0; i < 3; ++i) rank += eigenvalues(i) > kInformationTolerance * largest ? 1 : 0;
   return largest > 0.0 ? rank : 0;
 }
 
@@ -102,31 +102,53 @@ int effectiveCount(const Correspondence& c) {
   return 0;
 }
 
-std::optional<const char*> validateCorrespondence(const Correspondence& c) {
+const char* toString(CorrespondenceError error) {
+  switch (error) {
+    case CorrespondenceError::kNone:
+      return "";
+    case CorrespondenceError::kNonFinite:
+      return "non-finite value";
+    case CorrespondenceError::kNegativeWeight:
+      return "negative weight";
+    case CorrespondenceError::kInformationNotSymmetric:
+      return "information matrix is not symmetric";
+    case CorrespondenceError::kInformationNotSemidefinite:
+      return "information matrix is not positive semidefinite";
+    case CorrespondenceError::kZeroLineDirection:
+      return "zero line direction";
+    case CorrespondenceError::kZeroPlaneNormal:
+      return "zero plane normal";
+  }
+  return "unknown";
+}
+
+CorrespondenceError validateCorrespondence(const Correspondence& c) {
   const bool finite = c.source_point.allFinite() && c.target_point.allFinite() &&
                       std::isfinite(c.weight) &&
                       (c.information ? c.information->allFinite() : c.target_direction.allFinite());
-  if (!finite) return "non-finite value";
-  if (c.weight < 0.0) return "negative weight";
+  if (!finite) return CorrespondenceError::kNonFinite;
+  if (c.weight < 0.0) return CorrespondenceError::kNegativeWeight;
   if (c.information) {
     const Eigen::Matrix3d& info = *c.information;
     const double scale = info.cwiseAbs().maxCoeff();
-    if ((info - info.transpose()).cwiseAbs().maxCoeff() > 1e-12 * scale) {
-      return "information matrix is not symmetric";
+    if ((info - info.transpose()).cwiseAbs().maxCoeff() > kInformationTolerance * scale) {
+      return CorrespondenceError::kInformationNotSymmetric;
     }
     const double smallest =
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(info, Eigen::EigenvaluesOnly)
             .eigenvalues()(0);
-    if (smallest < -1e-12 * scale) return "information matrix is not positive semidefinite";
-    return std::nullopt;
+    if (smallest < -kInformationTolerance * scale) {
+      return CorrespondenceError::kInformationNotSemidefinite;
+    }
+    return CorrespondenceError::kNone;
   }
   if (c.type == PrimitiveType::kLine && c.target_direction.squaredNorm() == 0.0) {
-    return "zero line direction";
+    return CorrespondenceError::kZeroLineDirection;
   }
   if (c.type == PrimitiveType::kPlane && c.target_direction.squaredNorm() == 0.0) {
-    return "zero plane normal";
+    return CorrespondenceError::kZeroPlaneNormal;
   }
-  return std::nullopt;
+  return CorrespondenceError::kNone;
 }
 
 }  // namespace certreg

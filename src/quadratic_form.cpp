@@ -256,7 +256,7 @@ void QuadraticFormAccumulator::addWithInformation(const Eigen::Vector3d& x,
     residual -= static_cast<long double>(lambda) *
                 (v.cast<long double>() * v.cast<long double>().transpose());
     magnitude += lambda;
-    const int counted = (weight > 0.0 && lambda > 1e-12 * largest) ? 1 : 0;
+    const int counted = (weight > 0.0 && lambda > kInformationTolerance * largest) ? 1 : 0;
     effective_count_ += counted;
     information_rank_ += counted;
   }

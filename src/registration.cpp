@@ -102,9 +102,10 @@ RegistrationResult Registration::solve(const std::vector<Correspondence>& corres
   const double inverse_count = 1.0 / static_cast<double>(correspondences.size());
   for (std::size_t i = 0; i < correspondences.size(); ++i) {
     const Correspondence& c = correspondences[i];
-    if (const auto problem = validateCorrespondence(c)) {
+    if (const CorrespondenceError error = validateCorrespondence(c);
+        error != CorrespondenceError::kNone) {
       result.offending_index = i;
-      result.reason = *problem;
+      result.reason = toString(error);
       return result;
     }
     source_centroid += inverse_count * c.source_point;

@@ -120,7 +120,7 @@ RegistrationResult solveLocally(const std::vector<Correspondence>& correspondenc
   RegistrationResult result;
   const auto begin = std::chrono::steady_clock::now();
   for (const Correspondence& c : correspondences) {
-    if (validateCorrespondence(c)) return result;  // kInvalidInput
+    if (validateCorrespondence(c) != CorrespondenceError::kNone) return result;  // kInvalidInput
   }
   const QuadraticForm form = buildQuadraticForm(correspondences);
   const MarginalForm marginal =

@@ -45,7 +45,26 @@ double squaredDistance(const Correspondence& correspondence, const Eigen::Matrix
 /// 3 for a point, 2 for a line, 1 for a plane, the rank of an information matrix, 0 at zero weight.
 int effectiveCount(const Correspondence& correspondence);
 
-/// Why a correspondence is unusable, or an empty optional when it is usable.
-std::optional<const char*> validateCorrespondence(const Correspondence& correspondence);
+/// Why a correspondence is unusable.
+enum class CorrespondenceError {
+  kNone,                        ///< usable
+  kNonFinite,                   ///< "non-finite value"
+  kNegativeWeight,              ///< "negative weight"
+  kInformationNotSymmetric,     ///< "information matrix is not symmetric"
+  kInformationNotSemidefinite,  ///< "information matrix is not positive semidefinite"
+  kZeroLineDirection,           ///< "zero line direction"
+  kZeroPlaneNormal,             ///< "zero plane normal"
+};
+
+/// The message of an error (quoted beside each value above); "" for kNone.
+const char* toString(CorrespondenceError error);
+
+/// Whether a correspondence is usable, and if not why. An information matrix is symmetric and
+/// positive semidefinite within kInformationTolerance of its largest entry.
+CorrespondenceError validateCorrespondence(const Correspondence& correspondence);
+
+/// The relative tolerance of the information matrix's symmetry and semidefiniteness; an
+/// eigenvalue above it (relative to the largest) counts toward the matrix's rank in m_hat.
+constexpr double kInformationTolerance = 1e-12;
 
 }  // namespace certreg
