@@ -55,7 +55,7 @@ void sdpArgs(benchmark::internal::Benchmark* benchmark) {
 
 void BM_SdpSolve_certreg(benchmark::State& state) {
   const std::vector<SdpProblem> problems = registrationSdps(withStart(state));
-  SdpSolver solver(SdpSettings{accuracy(state), accuracy(state)});
+  SdpSolver solver(SdpSettings::withTolerance(accuracy(state)));
   std::size_t i = 0;
   for (auto _ : state) {
     benchmark::DoNotOptimize(solver.solve(problems[i++ % problems.size()]));
@@ -149,7 +149,7 @@ void BM_SdpSolve_SDPA(benchmark::State& state) {
   }
   // The largest disagreement of the optima; how many SDPs SDPA ends at its optimal phase, and
   // how many of our optima lie within SDPA's final [dual, primal] objective interval.
-  SdpSolver solver(SdpSettings{tolerance, tolerance});
+  SdpSolver solver(SdpSettings::withTolerance(tolerance));
   double worst = 0.0;
   int sdpa_optimal = 0;
   int inside = 0;

@@ -206,7 +206,7 @@ TEST(Relaxation, SolverReachesTightTolerancesOnRegistrationSdps) {
   for (const bool polish : {false, true}) {
     for (SdpKernels kernels : {SdpKernels::kFastest, SdpKernels::kPortable}) {
       for (double tolerance : {SdpSettings().gap_tolerance, 1e-11}) {
-        SdpSettings settings{tolerance, tolerance};
+        SdpSettings settings = SdpSettings::withTolerance(tolerance);
         settings.kernels = kernels;
         settings.rank_one_polish = polish;
         SdpSolver solver(settings);
@@ -240,10 +240,10 @@ TEST(Relaxation, SolverAbandonsAStartThatMakesNoProgress) {
   std::mt19937_64 rng(11);
   const double sigmas[] = {10.0, 100.0, 1000.0};
   constexpr double kTolerance = 1e-9;
-  SdpSettings keep_start{kTolerance, kTolerance};
+  SdpSettings keep_start = SdpSettings::withTolerance(kTolerance);
   keep_start.start_stall_iterations = 0;
   SdpSolver keeping(keep_start);
-  SdpSolver solver(SdpSettings{kTolerance, kTolerance});
+  SdpSolver solver(SdpSettings::withTolerance(kTolerance));
   int stalled = 0;
   int abandoned = 0;
   for (int i = 0; i < 60; ++i) {
@@ -279,7 +279,7 @@ TEST(Relaxation, RankOnePolishReachesTheInteriorPointOptima) {
   reference_settings.rank_one_polish = false;
   SdpSolver reference_solver(reference_settings);
   for (const double tolerance : {1e-4, 1e-9}) {
-    SdpSolver solver(SdpSettings{tolerance, tolerance});
+    SdpSolver solver(SdpSettings::withTolerance(tolerance));
     int polished = 0;
     int polished_by_the_second_iteration = 0;
     int iterations = 0;
@@ -336,7 +336,7 @@ TEST(Relaxation, RankOnePolishProjectsIndefiniteMultipliersOntoPsdOnes) {
     problems.push_back(randomRegistrationSdp(i, 0.01 * std::pow(10.0, i % 6), rng));
   }
   for (const double tolerance : {1e-4, 1e-9}) {
-    SdpSolver solver(SdpSettings{tolerance, tolerance});
+    SdpSolver solver(SdpSettings::withTolerance(tolerance));
     int projected = 0;
     for (std::size_t i = 0; i < problems.size(); ++i) {
       const SdpSolution solution = solver.solve(problems[i]);
@@ -359,10 +359,10 @@ TEST(Relaxation, RankOnePolishGoesOnToItsOwnTolerance) {
   // Solved to 1e-4 with polish_tolerance 1e-13, the polished solutions are accurate to about
   // rounding: gap and infeasibilities, and C - A^T y's smallest eigenvalue (an eigensolver's).
   std::mt19937_64 rng(17);
-  SdpSettings settings{1e-4, 1e-4};
+  SdpSettings settings = SdpSettings::withTolerance(1e-4);
   settings.polish_tolerance = 1e-13;
   SdpSolver solver(settings);
-  SdpSolver plain(SdpSettings{1e-4, 1e-4});
+  SdpSolver plain(SdpSettings::withTolerance(1e-4));
   int polished = 0;
   for (int i = 0; i < 20; ++i) {
     const SdpProblem problem = randomRegistrationSdp(i, 0.5, rng);
@@ -388,7 +388,7 @@ TEST(Relaxation, BothKernelsReachTheSameOptima) {
   // ones, and nothing else: on registration SDPs both reach 1e-9 with the same objective to that
   // accuracy and about as many iterations.
   std::mt19937_64 rng(11);
-  SdpSettings fastest{1e-9, 1e-9};
+  SdpSettings fastest = SdpSettings::withTolerance(1e-9);
   SdpSettings portable = fastest;
   portable.kernels = SdpKernels::kPortable;
   SdpSolver fastest_solver(fastest);

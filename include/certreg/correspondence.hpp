@@ -14,12 +14,12 @@ enum class PrimitiveType { kPoint, kLine, kPlane };
 /// scaled by the weight. An information matrix, when given, replaces C (supplementary sec. 1.4).
 struct Correspondence {
   PrimitiveType type = PrimitiveType::kPoint;
-  Eigen::Vector3d source_point = Eigen::Vector3d::Zero();  // x
-  Eigen::Vector3d target_point = Eigen::Vector3d::Zero();  // y, any point of the primitive
+  Eigen::Vector3d source_point = Eigen::Vector3d::Zero();  ///< x
+  Eigen::Vector3d target_point = Eigen::Vector3d::Zero();  ///< y, any point of the primitive
   /// Line direction or plane normal (target frame); need not be unit, must not be zero.
   Eigen::Vector3d target_direction = Eigen::Vector3d::Zero();
-  double weight = 1.0;                         // >= 0
-  std::optional<Eigen::Matrix3d> information;  // symmetric PSD; replaces C when set
+  double weight = 1.0;                         ///< >= 0
+  std::optional<Eigen::Matrix3d> information;  ///< symmetric PSD; replaces C when set
 
   static Correspondence pointToPoint(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
                                      double weight = 1.0);

@@ -34,7 +34,7 @@ struct FormErrorBound {
 /// y' = y - target_centre, and t' = t + R source_centre - target_centre. Any centres within the
 /// data's extent condition M well: buildQuadraticForm uses the centroids.
 struct QuadraticForm {
-  Matrix13d M = Matrix13d::Zero();  // symmetric PSD
+  Matrix13d M = Matrix13d::Zero();  ///< symmetric PSD
   Eigen::Vector3d source_centre = Eigen::Vector3d::Zero();
   Eigen::Vector3d target_centre = Eigen::Vector3d::Zero();
   int effective_count = 0;  ///< m_hat, eq. 18
@@ -131,17 +131,17 @@ class QuadraticFormAccumulator {
 
   Eigen::Vector3d source_centre_;
   Eigen::Vector3d target_centre_;
-  Sums<double> block_;        // of the latest block_terms_ terms
-  Sums<double> total_;        // of the blocks before, and of the batches
-  Sums<double> total_error_;  // the roundings of total_'s additions
+  Sums<double> block_;        ///< of the latest block_terms_ terms
+  Sums<double> total_;        ///< of the blocks before, and of the batches
+  Sums<double> total_error_;  ///< the roundings of total_'s additions
   int block_terms_ = 0;
-  int longest_block_ = 0;  // the most terms any block summed in double, for the error bound
+  int longest_block_ = 0;  ///< the most terms any block summed in double, for the error bound
   int effective_count_ = 0;
   int point_count_ = 0;
   int line_count_ = 0;
   int plane_count_ = 0;
   int information_rank_ = 0;
-  std::int64_t additions_ = 0;  // of blocks and batch blocks to the total, for the error bound
+  std::int64_t additions_ = 0;  ///< of blocks and batch blocks to the total, for the error bound
 };
 
 /// Mean of the source points and of the target points (computed without overflow).
@@ -162,7 +162,7 @@ struct MarginalForm {
   Eigen::Matrix<double, 3, 10> M_tr = Eigen::Matrix<double, 3, 10>::Zero();
   /// X = M_tt^-1 M_tr, so that the centred optimal translation is -X r~ (eq. 10).
   Eigen::Matrix<double, 3, 10> X = Eigen::Matrix<double, 3, 10>::Zero();
-  bool translation_observable = false;  // M_tt well conditioned; Q and X are valid only then
+  bool translation_observable = false;  ///< M_tt well conditioned; Q and X are valid only then
 };
 
 /// Schur complement of M_tt in M. The translation is observable when

@@ -39,7 +39,7 @@ const char* toString(CertifiedBy certified_by);
 /// miss (noise-free problems, m_hat 10, Olsson relaxation: 66 of 100 certified without it, 99
 /// with it, 98 without the polish).
 inline SdpSettings certificateSdpSettings() {
-  SdpSettings settings{1e-9, 1e-9};
+  SdpSettings settings = SdpSettings::withTolerance(1e-9);
   settings.polish_tolerance = 1e-13;
   return settings;
 }
@@ -66,7 +66,7 @@ struct RegistrationSettings {
   double degeneracy_tolerance = 1e-7;
   /// The translation is not observable when lambda_min(M_tt) <= this * lambda_max(M_tt).
   double translation_tolerance = 1e-10;
-  int refinement_iterations = 30;  // Newton steps on SO(3)
+  int refinement_iterations = 30;  ///< Newton steps on SO(3)
   /// When lambda_2(Z) is about zero or the bound does not certify, search 24 local minima for a
   /// distinct rotation: one of equal cost makes the result `degenerate`, a cheaper one (loose
   /// relaxation) becomes the pose. Off, the pose is the relaxation's own, refined locally (the
@@ -82,23 +82,23 @@ struct RegistrationResult {
   RelaxationType relaxation = RelaxationType::kStrengthened;
   Eigen::Matrix3d R_target_source = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t_target_source = Eigen::Vector3d::Zero();
-  // NaN where not computed: all five for invalid input, the eigenvalues when no SDP was solved.
+  /// NaN where not computed: all five for invalid input, the eigenvalues when no SDP was solved.
   double cost = kNotComputed;         ///< f(R, t), the summed weighted squared distances
   double lower_bound = kNotComputed;  ///< proved: f* >= lower_bound (docs/certificate.md)
   /// U - lower_bound, U a proved upper bound on the exact cost of (R, t) (at least cost, by the
   /// form's rounding at most): the certificate's gap.
   double absolute_gap = kNotComputed;
   double relative_gap = kNotComputed;       ///< absolute_gap / U; 0 when both vanish
-  double min_eigenvalue = kNotComputed;     // of the dual matrix Z
-  double second_eigenvalue = kNotComputed;  // of Z; about zero when the rotation is not unique
-  int effective_count = 0;                  // m_hat, eq. 18
-  int iterations = 0;                       // interior-point iterations (of both SDP passes)
+  double min_eigenvalue = kNotComputed;     ///< of the dual matrix Z
+  double second_eigenvalue = kNotComputed;  ///< of Z; about zero when the rotation is not unique
+  int effective_count = 0;                  ///< m_hat, eq. 18
+  int iterations = 0;                       ///< interior-point iterations (of both SDP passes)
   SdpStatus sdp_status = SdpStatus::kNumericalFailure;
   /// Which test certified the pose; kNone unless the status is kCertified.
   CertifiedBy certified_by = CertifiedBy::kNone;
   double solve_time_us = 0.0;
-  std::optional<std::size_t> offending_index;  // the correspondence an input error is about
-  std::string reason;                          // why the status is not certified, if known
+  std::optional<std::size_t> offending_index;  ///< the correspondence an input error is about
+  std::string reason;                          ///< why the status is not certified, if known
 
   bool certified() const { return status == RegistrationStatus::kCertified; }
   /// 4x4 homogeneous T_target_source.

@@ -25,11 +25,11 @@ struct PointPrimitive {
 /// it. Point-to-point terms at edges and corners pull harder towards wrong neighbours inside
 /// ICP (the README's basin sweep); a plane_ratio of 0.05 labels them points.
 struct ClassifySettings {
-  int k_neighbours = 20;     // neighbourhood size, used when radius is 0
-  double radius = 0.0;       // neighbourhood radius (> 0 overrides k_neighbours)
-  double line_ratio = 0.05;  // l1 / l2 below this: a line
-  double plane_ratio = 0.5;  // l0 / l1 below this: a plane
-  int min_neighbours = 5;    // fewer (or a non-finite point): a point
+  int k_neighbours = 20;     ///< neighbourhood size, used when radius is 0
+  double radius = 0.0;       ///< neighbourhood radius (> 0 overrides k_neighbours)
+  double line_ratio = 0.05;  ///< l1 / l2 below this: a line
+  double plane_ratio = 0.5;  ///< l0 / l1 below this: a plane
+  int min_neighbours = 5;    ///< fewer (or a non-finite point): a point
 };
 
 /// Labels every point of `cloud` (same indexing) from the eigenvalues of its neighbourhood

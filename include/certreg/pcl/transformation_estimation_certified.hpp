@@ -125,8 +125,8 @@ class TransformationEstimationCertified
     std::size_t target;
     double weight;
   };
-  // Solves the pairs pair_at(0 .. count - 1) (or reports input_error when not empty), records
-  // the certificate, sets the matrix. pair_at(k) returns the Pair k: no copy of the pairs.
+  /// Solves the pairs pair_at(0 .. count - 1) (or reports input_error when not empty), records
+  /// the certificate, sets the matrix. pair_at(k) returns the Pair k: no copy of the pairs.
   template <typename PairAt>
   void estimate(const pcl::PointCloud<PointSource>& cloud_src,
                 const pcl::PointCloud<PointTarget>& cloud_tgt, std::size_t count,
@@ -136,7 +136,7 @@ class TransformationEstimationCertified
   RegistrationResult solvePairs(const pcl::PointCloud<PointSource>& cloud_src,
                                 const pcl::PointCloud<PointTarget>& cloud_tgt, std::size_t count,
                                 const PairAt& pair_at) const;
-  // For the input errors found before any pair is read.
+  /// For the input errors found before any pair is read.
   static Pair noPair(std::size_t) { return {0, 0, 0.0}; }
 
   RegistrationSettings settings_;
@@ -147,7 +147,7 @@ class TransformationEstimationCertified
   bool use_correspondence_weights_ = false;
   CertificateCallback callback_;
 
-  mutable std::mutex mutex_;  // guards the members below
+  mutable std::mutex mutex_;  ///< guards the members below
   mutable Registration registration_;
   mutable RegistrationResult last_certificate_;
   mutable std::size_t last_used_ = 0;

@@ -16,9 +16,9 @@ namespace certreg {
 ///   plane x y z X Y Z nx ny nz [w]
 struct CorrespondenceFile {
   std::vector<Correspondence> correspondences;
-  std::vector<int> line_numbers;  // 1-based source line of each correspondence
-  std::optional<int> error_line;  // set when the text is malformed
-  std::string error;              // the reason, without the location; empty when read whole
+  std::vector<int> line_numbers;  ///< 1-based source line of each correspondence
+  std::optional<int> error_line;  ///< set when the text is malformed
+  std::string error;              ///< the reason, without the location; empty when read whole
 
   bool ok() const { return error.empty(); }
 };

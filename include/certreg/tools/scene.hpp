@@ -10,7 +10,7 @@ namespace certreg {
 /// A sampled point of a synthetic scene, with the surface it was drawn from.
 struct ScenePoint {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();
-  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // of the surface sampled
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  ///< of the surface sampled
 };
 
 /// The two building-like layouts:
@@ -26,14 +26,14 @@ enum class SceneLayout { kBlocks, kStreet };
 /// planes, edges where they meet, corners (kBlocks) and lines (the poles).
 struct SceneSettings {
   SceneLayout layout = SceneLayout::kBlocks;
-  double extent = 20.0;         // kBlocks: the ground is [-extent/2, extent/2]^2
-  int boxes = 6;                // kBlocks: number of buildings
-  double street_length = 40.0;  // kStreet: x in [-length/2, length/2]
-  double street_width = 12.0;   // kStreet: facade to facade, y in [-width/2, width/2]
-  double facade_height = 10.0;  // kStreet
-  int poles = 8;                // number of poles, 3 to 6 high
-  double spacing = 0.25;        // sampling step on every surface
-  double noise = 0.005;         // standard deviation of the sampling noise
+  double extent = 20.0;         ///< kBlocks: the ground is [-extent/2, extent/2]^2
+  int boxes = 6;                ///< kBlocks: number of buildings
+  double street_length = 40.0;  ///< kStreet: x in [-length/2, length/2]
+  double street_width = 12.0;   ///< kStreet: facade to facade, y in [-width/2, width/2]
+  double facade_height = 10.0;  ///< kStreet
+  int poles = 8;                ///< number of poles, 3 to 6 high
+  double spacing = 0.25;        ///< sampling step on every surface
+  double noise = 0.005;         ///< standard deviation of the sampling noise
 };
 
 const char* toString(SceneLayout layout);

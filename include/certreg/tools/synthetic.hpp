@@ -28,7 +28,7 @@ struct SyntheticSettings {
   PrimitiveMix mix;
   double sigma = 0.0;
   double radius = 10.0;
-  double translation_range = 10.0;  // |t| components uniform in [-range, range]
+  double translation_range = 10.0;  ///< |t| components uniform in [-range, range]
 };
 
 struct SyntheticProblem {
