@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <random>
 #include <string>
@@ -18,7 +19,7 @@ namespace {
 
 struct SceneOptions {
   std::string prefix = "scene";
-  std::string layout = "blocks";
+  SceneLayout layout = SceneLayout::kBlocks;
   std::uint64_t seed = 1;
   double noise = 0.005;
   double spacing = 0.25;
@@ -40,7 +41,7 @@ pcl::PointCloud<pcl::PointXYZ> toCloud(const std::vector<ScenePoint>& points) {
 int runScene(const SceneOptions& options) {
   std::mt19937_64 rng(options.seed);
   SceneSettings settings;
-  settings.layout = options.layout == "street" ? SceneLayout::kStreet : SceneLayout::kBlocks;
+  settings.layout = options.layout;
   settings.noise = options.noise;
   settings.spacing = options.spacing;
   const std::vector<ScenePoint> scene = makeBuildingScene(settings, rng);
@@ -87,8 +88,12 @@ Command addSceneCommand(CLI::App& app) {
       ->add_option("--layout", options->layout,
                    "blocks: an open square with boxes and poles; street: two continuous "
                    "facades and lamp posts")
-      ->check(CLI::IsMember({"blocks", "street"}))
-      ->capture_default_str();
+      ->transform(CLI::CheckedTransformer(
+                      std::map<std::string, SceneLayout>{{"blocks", SceneLayout::kBlocks},
+                                                         {"street", SceneLayout::kStreet}})
+                      .description(""))
+      ->type_name("blocks|street")
+      ->default_str("blocks");
   command
       ->add_option("-o,--prefix", options->prefix,
                    "Writes PREFIX_source.pcd, PREFIX_target.pcd, PREFIX_pose.txt")

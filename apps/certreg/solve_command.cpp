@@ -1,5 +1,6 @@
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -16,7 +17,7 @@ namespace {
 
 struct SolveOptions {
   std::vector<std::string> files;
-  std::string relaxation = "strengthened";
+  RelaxationType relaxation = RelaxationType::kStrengthened;
   bool json = false;
 };
 
@@ -49,8 +50,7 @@ void printSummary(const std::string& file, const RegistrationResult& result) {
 
 int runSolve(const SolveOptions& options) {
   RegistrationSettings settings;
-  settings.relaxation =
-      options.relaxation == "olsson" ? RelaxationType::kOlsson : RelaxationType::kStrengthened;
+  settings.relaxation = options.relaxation;
   Registration registration(settings);
   int exit_code = 0;
   for (const std::string& path : options.files) {
@@ -94,8 +94,12 @@ Command addSolveCommand(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
       "solve", "Register correspondence files with a certificate of global optimality");
   command->add_option("files", options->files, "Correspondence files (see README)")->required();
+  const std::map<std::string, RelaxationType> relaxations = {
+      {"strengthened", RelaxationType::kStrengthened}, {"olsson", RelaxationType::kOlsson}};
   command->add_option("--relaxation", options->relaxation, "Relaxation of the rotation set")
-      ->check(CLI::IsMember({"strengthened", "olsson"}));
+      ->transform(CLI::CheckedTransformer(relaxations).description(""))
+      ->type_name("strengthened|olsson")
+      ->default_str("strengthened");
   command->add_flag("--json", options->json, "One JSON object per file, one per line");
   return {command, [options] { return runSolve(*options); }};
 }
