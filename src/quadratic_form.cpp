@@ -401,7 +401,7 @@ MarginalForm marginalizeTranslation(const QuadraticForm& form, double tolerance)
   }
   marginal.M_tt = form.M.block<3, 3>(9, 9);
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(marginal.M_tt);
-  const Eigen::Vector3d eigenvalues = eigen.eigenvalues();
+  const Eigen::Vector3d& eigenvalues = eigen.eigenvalues();
   marginal.M_tt_eigenvalues = eigenvalues;
   marginal.translation_observable =
       eigenvalues(2) > 0.0 && eigenvalues(0) > tolerance * eigenvalues(2);
