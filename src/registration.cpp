@@ -285,7 +285,8 @@ enum class Uniqueness { kUnique, kSecondNullDirection, kTiedRotation };
 // not certify: at two tied minima Z* has two null directions, but an SDP solved to 1e-9 may
 // leave the second eigenvalue above the tolerance. When the search finds a cheaper rotation
 // instead (a loose relaxation), that one becomes the pose, and the search runs once more around
-// it: the pose's own tied twin decides uniqueness, not the dearer rotation it replaced.
+// it: the pose's own tied twin decides uniqueness, not the dearer rotation it replaced. Of two
+// tied rotations the pose is the cheaper.
 Uniqueness checkUniqueness(const Matrix10d& Q, const RegistrationSettings& settings,
                            Recovered& recovered) {
   const double cost_tolerance =
@@ -307,6 +308,11 @@ Uniqueness checkUniqueness(const Matrix10d& Q, const RegistrationSettings& setti
       continue;
     }
     if (other_cost > recovered.cost + cost_tolerance) break;
+    // Tied within the tolerance: the pose is the cheaper of the two.
+    if (other_cost < recovered.cost) {
+      recovered.R = *other;
+      recovered.cost = other_cost;
+    }
     return second_null_direction ? Uniqueness::kSecondNullDirection : Uniqueness::kTiedRotation;
   }
   return Uniqueness::kUnique;

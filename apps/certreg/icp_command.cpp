@@ -238,7 +238,9 @@ void configure(const IcpOptions& options, const PreparedClouds& prepared,
                pcl::IterativeClosestPoint<pcl::PointNormal, pcl::PointNormal, float>& icp) {
   estimator->setMetric(options.metric);
   if (options.metric == Metric::kMixed) estimator->setTargetPrimitives(prepared.target_labels);
-  estimator->setCertificateCallback([&log, estimator](const RegistrationResult& certificate) {
+  // The estimator holds the callback: it sees the estimator by plain pointer, not by owner.
+  const Estimator* step_estimator = estimator.get();
+  estimator->setCertificateCallback([&log, step_estimator](const RegistrationResult& certificate) {
     const auto now = std::chrono::steady_clock::now();
     const double step_ms = std::chrono::duration<double, std::milli>(now - log.step_start).count();
     log.step_start = now;
@@ -251,9 +253,9 @@ void configure(const IcpOptions& options, const PreparedClouds& prepared,
     std::printf(
         "iteration %3d: %7zu correspondences, cost %.6e, %s, %s, "
         "%.2f ms (estimate %.0f us, of which solve %.0f us)\n",
-        log.iterations, estimator->lastUsedCount(), certificate.cost, toString(certificate.status),
-        gapSummary(certificate).c_str(), step_ms, estimator->lastEstimateTimeUs(),
-        certificate.solve_time_us);
+        log.iterations, step_estimator->lastUsedCount(), certificate.cost,
+        toString(certificate.status), gapSummary(certificate).c_str(), step_ms,
+        step_estimator->lastEstimateTimeUs(), certificate.solve_time_us);
     if (!certificate.certified() && !certificate.reason.empty()) {
       std::printf("               %s\n", certificate.message().c_str());
     }
