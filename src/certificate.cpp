@@ -35,6 +35,7 @@ constexpr long double kTranslationShare = 8.0L;
 constexpr std::array<std::array<int, 3>, 6> kPermutations = {
     {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}}};
 
+// `value` rounded to a double toward minus (lowerToDouble) or plus infinity (upperToDouble).
 long double lowerToDouble(long double value) {
   double rounded = static_cast<double>(value);
   if (static_cast<long double>(rounded) > value) {
@@ -42,6 +43,18 @@ long double lowerToDouble(long double value) {
   }
   return rounded;
 }
+
+long double upperToDouble(long double value) {
+  double rounded = static_cast<double>(value);
+  if (static_cast<long double>(rounded) < value) {
+    rounded = std::nextafter(rounded, std::numeric_limits<double>::infinity());
+  }
+  return rounded;
+}
+
+// Cholesky's backward error in long double on 13 x 13 matrices, relative to d_j d_k with
+// d_j^2 = G_jj (Demmel 1989, Higham Thm. 10.3): theta = gamma_14 / (1 - gamma_14).
+long double choleskyTheta() { return gamma<long double>(14) / (1.0L - gamma<long double>(14)); }
 
 // T^T M T with T = I - X in the translation's rows (tau~'s translation t = t'' - X r~), which
 // decouples the translation from r~: with C = M_tr - M_tt X, its blocks are M_tt, C and
@@ -103,10 +116,10 @@ Vector13ld decoupledMagnitudes(const Eigen::Matrix<double, 13, 1>& v,
 }  // namespace
 
 bool provedPositiveSemidefinite(const Matrix13ld& G, const Vector13ld& shift) {
-  // Demmel (1989), Higham Thm. 10.3: if Cholesky runs to completion on G', the computed factor
-  // has L L^T = G' + E with |E_jk| <= theta d_j d_k, theta = gamma_14 / (1 - gamma_14),
-  // d_j^2 = G'_jj; and theta d d^T <= theta (sum_k d_k) diag(d) in the PSD order.
-  const long double theta = gamma<long double>(14) / (1.0L - gamma<long double>(14));
+  // If Cholesky runs to completion on G', the computed factor has L L^T = G' + E with
+  // |E_jk| <= theta d_j d_k, d_j^2 = G'_jj (choleskyTheta); and theta d d^T <=
+  // theta (sum_k d_k) diag(d) in the PSD order.
+  const long double theta = choleskyTheta();
   const long double u = unitRoundoff<long double>();
   Vector13ld diagonal_root;
   for (int j = 0; j < 13; ++j) diagonal_root(j) = std::sqrt(std::max(G(j, j), 0.0L));
@@ -166,8 +179,7 @@ long double provedLowerBound(const QuadraticForm& form, const MarginalForm& marg
   Vector13ld rounding_shift;
   for (int j = 0; j < 13; ++j) rounding_shift(j) = roundedUp(entry_gamma * magnitude.row(j).sum());
   // Step 1 in the decoupled basis: |T^T (M_exact - M) T| <= relative g g^T + c c^T with
-  // g = |T|^T h, c = |T|^T b; and g g^T <= (sum_k g_k^2 / d_k) diag(d) for any d > 0 in the PSD
-  // order. d = g, but enlarged on the translation's entries, where M_tt has room.
+  // g = |T|^T h, c = |T|^T b.
   const Vector13ld g = decoupledMagnitudes(form.error.h, marginal.X);
   const Vector13ld c = decoupledMagnitudes(form.error.b, marginal.X);
   const long double translation_room = marginal.M_tt_eigenvalues(0) / kTranslationShare;
@@ -196,7 +208,7 @@ long double provedLowerBound(const QuadraticForm& form, const MarginalForm& marg
                                  rankOneShift(c, 1.0L) + rounding_shift;
   // sigma on r~'s entries: the estimate, what the proof subtracts there (including Cholesky's
   // own allowance, step 4, estimated from K's diagonal), and a margin that grows on failure.
-  const long double theta = gamma<long double>(14) / (1.0L - gamma<long double>(14));
+  const long double theta = choleskyTheta();
   Vector13ld diagonal_root;
   for (int j = 0; j < 13; ++j) {
     const long double added = isTranslation(j) ? 0.0L : shift_estimate;
@@ -281,11 +293,7 @@ long double provedCostUpperBound(const QuadraticForm& form, const Eigen::Matrix3
   const long double root = std::sqrt(at_tau) + translation_part;
   long double bound = roundedUp(root * root);
   bound += 2.0L * u * bound;
-  double rounded = static_cast<double>(bound);
-  if (static_cast<long double>(rounded) < bound) {
-    rounded = std::nextafter(rounded, std::numeric_limits<double>::infinity());
-  }
-  return rounded;
+  return upperToDouble(bound);
 }
 
 }  // namespace certreg

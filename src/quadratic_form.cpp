@@ -43,6 +43,10 @@ Vector10d upperProducts(const Eigen::Vector3d& x, double weight) {
   return p;
 }
 
+// The line metric's error a term (rounding::kLineBasisRoundings), relative to its magnitudes.
+constexpr double kLineBasisError =
+    static_cast<double>(rounding::gamma<double>(rounding::kLineBasisRoundings));
+
 constexpr int kUpper4[4][4] = {{0, 1, 2, 3}, {1, 4, 5, 6}, {2, 5, 7, 8}, {3, 6, 8, 9}};
 constexpr int kUpper3[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};  // of c c^T
 constexpr int kIdentityUpper3[6] = {1, 0, 0, 1, 0, 1};            // I3 in that order
@@ -99,10 +103,10 @@ void QuadraticFormAccumulator::addPointToPoint(const Eigen::Vector3d& x, const E
   wx << weight * xc, weight;
   block_.point_moments += upperProducts(xc, weight);
   block_.offsets.noalias() += wx * yc.transpose();
-  block_.offset_square += weight * yc.squaredNorm();
-  block_.target_magnitude += weight * yc.squaredNorm();
+  const double w_square = weight * yc.squaredNorm();
+  block_.offset_square += w_square;
+  block_.target_magnitude += w_square;  // the three axes' (sum_b |c_b y_b|)^2 = y_a^2
   endTerm();
-  effective_count_ += weight > 0.0 ? 3 : 0;
   point_count_ += weight > 0.0 ? 1 : 0;
 }
 
@@ -116,17 +120,13 @@ void QuadraticFormAccumulator::addPointToLine(const Eigen::Vector3d& x, const Ei
   const Eigen::Vector3d yc = y - target_centre_;
   addRankOne(xc, yc, e1, weight);
   addRankOne(xc, yc, e2, weight);
-  static const double kLineBasisError =
-      static_cast<double>(rounding::gamma<double>(rounding::kLineBasisRoundings));
   addMetricError(xc, yc, kLineBasisError * weight);
-  effective_count_ += weight > 0.0 ? 2 : 0;
   line_count_ += weight > 0.0 ? 1 : 0;
 }
 
 void QuadraticFormAccumulator::addPointToPlane(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
                                                const Eigen::Vector3d& normal, double weight) {
   addRankOne(x - source_centre_, y - target_centre_, normal, weight);
-  effective_count_ += weight > 0.0 ? 1 : 0;
   plane_count_ += weight > 0.0 ? 1 : 0;
 }
 
@@ -202,9 +202,7 @@ bool QuadraticFormAccumulator::addPointToPlanesSimd(
       std::max(longest_block_,
                static_cast<int>(std::min<Eigen::Index>(x.cols(), accumulation_kernels::kBlock)));
   for (Eigen::Index i = 0; i < x.cols(); ++i) {
-    const int counted = (weights == nullptr || weights[i] > 0.0) ? 1 : 0;
-    effective_count_ += counted;
-    plane_count_ += counted;
+    plane_count_ += (weights == nullptr || weights[i] > 0.0) ? 1 : 0;
   }
   return true;
 #else
@@ -256,9 +254,7 @@ void QuadraticFormAccumulator::addWithInformation(const Eigen::Vector3d& x,
     residual -= static_cast<long double>(lambda) *
                 (v.cast<long double>() * v.cast<long double>().transpose());
     magnitude += lambda;
-    const int counted = (weight > 0.0 && lambda > kInformationTolerance * largest) ? 1 : 0;
-    effective_count_ += counted;
-    information_rank_ += counted;
+    information_rank_ += (weight > 0.0 && lambda > kInformationTolerance * largest) ? 1 : 0;
   }
   const long double rho =
       residual.cwiseAbs().maxCoeff() + rounding::gamma<long double>(8) * magnitude;
@@ -352,7 +348,7 @@ QuadraticForm QuadraticFormAccumulator::form() const {
   result.M(12, 12) = static_cast<double>(sums.offset_square);
   result.source_centre = source_centre_;
   result.target_centre = target_centre_;
-  result.effective_count = effective_count_;
+  result.effective_count = 3 * point_count_ + 2 * line_count_ + plane_count_ + information_rank_;
   result.point_count = point_count_;
   result.line_count = line_count_;
   result.plane_count = plane_count_;
@@ -364,16 +360,10 @@ QuadraticForm QuadraticFormAccumulator::form() const {
 
 void centroids(const std::vector<Correspondence>& correspondences, Eigen::Vector3d& source_centroid,
                Eigen::Vector3d& target_centroid) {
-  // Each term divided by the count first: no partial sum exceeds the largest |coordinate|, so
-  // none overflows.
-  source_centroid.setZero();
-  target_centroid.setZero();
-  if (correspondences.empty()) return;
-  const double inverse_count = 1.0 / static_cast<double>(correspondences.size());
-  for (const Correspondence& c : correspondences) {
-    source_centroid += inverse_count * c.source_point;
-    target_centroid += inverse_count * c.target_point;
-  }
+  CentroidSum sum(correspondences.size());
+  for (const Correspondence& c : correspondences) sum.add(c);
+  source_centroid = sum.source;
+  target_centroid = sum.target;
 }
 
 QuadraticForm buildQuadraticForm(const std::vector<Correspondence>& correspondences) {
@@ -400,16 +390,19 @@ MarginalForm marginalizeTranslation(const QuadraticForm& form, double tolerance)
     marginal.M_tr.col(i) = form.M.block<3, 1>(9, kRotationIndex[i]);
   }
   marginal.M_tt = form.M.block<3, 3>(9, 9);
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(marginal.M_tt);
-  const Eigen::Vector3d& eigenvalues = eigen.eigenvalues();
+  const Eigen::Vector3d eigenvalues =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(marginal.M_tt, Eigen::EigenvaluesOnly)
+          .eigenvalues();
   marginal.M_tt_eigenvalues = eigenvalues;
   marginal.translation_observable =
       eigenvalues(2) > 0.0 && eigenvalues(0) > tolerance * eigenvalues(2);
   if (!marginal.translation_observable) {
+    // The eigenvectors only here, for the minimum-norm solve.
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(marginal.M_tt);
     for (int k = 0; k < 3; ++k) {
-      if (!(eigenvalues(k) > tolerance * eigenvalues(2))) continue;
+      if (!(eigen.eigenvalues()(k) > tolerance * eigen.eigenvalues()(2))) continue;
       const Eigen::Vector3d v = eigen.eigenvectors().col(k);
-      marginal.M_tt_pseudo_inverse += (v / eigenvalues(k)) * v.transpose();
+      marginal.M_tt_pseudo_inverse += (v / eigen.eigenvalues()(k)) * v.transpose();
     }
     return marginal;
   }

@@ -96,10 +96,8 @@ RegistrationResult Registration::solve(const std::vector<Correspondence>& corres
     result.reason = "no correspondences";
     return result;
   }
-  // Validation and the centroids (as centroids() computes them) in one pass over the data.
-  Eigen::Vector3d source_centroid = Eigen::Vector3d::Zero();
-  Eigen::Vector3d target_centroid = Eigen::Vector3d::Zero();
-  const double inverse_count = 1.0 / static_cast<double>(correspondences.size());
+  // Validation and the centroids in one pass over the data.
+  CentroidSum centroids(correspondences.size());
   for (std::size_t i = 0; i < correspondences.size(); ++i) {
     const Correspondence& c = correspondences[i];
     if (const CorrespondenceError error = validateCorrespondence(c);
@@ -108,10 +106,9 @@ RegistrationResult Registration::solve(const std::vector<Correspondence>& corres
       result.reason = toString(error);
       return result;
     }
-    source_centroid += inverse_count * c.source_point;
-    target_centroid += inverse_count * c.target_point;
+    centroids.add(c);
   }
-  QuadraticFormAccumulator accumulator(source_centroid, target_centroid);
+  QuadraticFormAccumulator accumulator(centroids.source, centroids.target);
   for (const Correspondence& c : correspondences) accumulator.add(c);
   return solve(accumulator.form());
 }
@@ -302,17 +299,14 @@ Uniqueness checkUniqueness(const Matrix10d& Q, const RegistrationSettings& setti
     const auto other = cheapestDistinctRotation(Q, recovered.R, settings.refinement_iterations);
     if (!other) break;
     const long double other_cost = evaluateExtended(Q, *other);
-    if (other_cost < recovered.cost - cost_tolerance) {
-      recovered.R = *other;
-      recovered.cost = other_cost;
-      continue;
-    }
     if (other_cost > recovered.cost + cost_tolerance) break;
-    // Tied within the tolerance: the pose is the cheaper of the two.
+    const bool cheaper = other_cost < recovered.cost - cost_tolerance;
     if (other_cost < recovered.cost) {
       recovered.R = *other;
       recovered.cost = other_cost;
     }
+    if (cheaper) continue;
+    // Tied within the tolerance (the pose now the cheaper of the two).
     return second_null_direction ? Uniqueness::kSecondNullDirection : Uniqueness::kTiedRotation;
   }
   return Uniqueness::kUnique;

@@ -5,9 +5,12 @@
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -18,13 +21,17 @@ namespace certreg::app {
 
 namespace {
 
+// "is a directory" when `path` names one.
+bool notADirectory(const std::string& path, std::string& error) {
+  std::error_code code;
+  if (!std::filesystem::is_directory(path, code)) return true;
+  error = "is a directory";
+  return false;
+}
+
 // "cannot open file" or "is a directory" when `path` cannot be read as a file.
 bool readable(const std::string& path, std::string& error) {
-  std::error_code code;
-  if (std::filesystem::is_directory(path, code)) {
-    error = "is a directory";
-    return false;
-  }
+  if (!notADirectory(path, error)) return false;
   if (!std::ifstream(path).good()) {
     error = "cannot open file";
     return false;
@@ -33,6 +40,19 @@ bool readable(const std::string& path, std::string& error) {
 }
 
 }  // namespace
+
+bool writable(const std::string& path, std::string& error) {
+  if (!notADirectory(path, error)) return false;
+  std::error_code code;
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  const std::string folder = parent.empty() ? "." : parent.string();
+  const bool exists = std::filesystem::exists(path, code);
+  if (::access(folder.c_str(), W_OK) != 0 || (exists && ::access(path.c_str(), W_OK) != 0)) {
+    error = std::string("cannot write file: ") + std::strerror(errno);
+    return false;
+  }
+  return true;
+}
 
 std::optional<LoadedCloud> loadCloud(const std::string& path, std::string& error) {
   if (!readable(path, error)) return std::nullopt;

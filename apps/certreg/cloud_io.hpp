@@ -21,6 +21,10 @@ struct LoadedCloud {
 /// finite point").
 std::optional<LoadedCloud> loadCloud(const std::string& path, std::string& error);
 
+/// Whether `path` can be written (not a directory, its folder writable, the file too if it
+/// exists); else the reason in `error` ("is a directory", "cannot write file: ...").
+bool writable(const std::string& path, std::string& error);
+
 /// Reads a 4x4 matrix (16 numbers, row-major, '#' comments) from a text file.
 std::optional<Eigen::Matrix4d> readMatrix(const std::string& path, std::string& error);
 

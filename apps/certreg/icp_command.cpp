@@ -5,13 +5,9 @@
 #include <pcl/filters/filter.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/registration/icp.h>
-#include <unistd.h>
 
-#include <cerrno>
 #include <chrono>
 #include <cstdio>
-#include <cstring>
-#include <filesystem>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -80,24 +76,6 @@ Cloud::Ptr finitePoints(const Cloud& cloud) {
     if (pcl::isXYZFinite(point)) finite->push_back(point);
   }
   return finite;
-}
-
-// Whether `path` can be written: not a directory, its folder writable, the file too if it
-// exists; else the reason.
-bool writable(const std::string& path, std::string& error) {
-  std::error_code code;
-  if (std::filesystem::is_directory(path, code)) {
-    error = "is a directory";
-    return false;
-  }
-  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
-  const std::string folder = parent.empty() ? "." : parent.string();
-  const bool exists = std::filesystem::exists(path, code);
-  if (::access(folder.c_str(), W_OK) != 0 || (exists && ::access(path.c_str(), W_OK) != 0)) {
-    error = std::string("cannot write file: ") + std::strerror(errno);
-    return false;
-  }
-  return true;
 }
 
 // PCL's convergence state as a reason: why ICP stopped.

@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -136,7 +137,6 @@ class QuadraticFormAccumulator {
   Sums<double> total_error_;  ///< the roundings of total_'s additions
   int block_terms_ = 0;
   int longest_block_ = 0;  ///< the most terms any block summed in double, for the error bound
-  int effective_count_ = 0;
   int point_count_ = 0;
   int line_count_ = 0;
   int plane_count_ = 0;
@@ -144,7 +144,26 @@ class QuadraticFormAccumulator {
   std::int64_t additions_ = 0;  ///< of blocks and batch blocks to the total, for the error bound
 };
 
-/// Mean of the source points and of the target points (computed without overflow).
+/// The centroids of `count` correspondences, summed as they are added: each point enters
+/// divided by the count, so that no partial sum exceeds the largest |coordinate| and none
+/// overflows. After all `count` are added, `source` and `target` are the means.
+class CentroidSum {
+ public:
+  explicit CentroidSum(std::size_t count)
+      : inverse_count_(count == 0 ? 0.0 : 1.0 / static_cast<double>(count)) {}
+  void add(const Correspondence& c) {
+    source += inverse_count_ * c.source_point;
+    target += inverse_count_ * c.target_point;
+  }
+
+  Eigen::Vector3d source = Eigen::Vector3d::Zero();  ///< mean of the source points
+  Eigen::Vector3d target = Eigen::Vector3d::Zero();  ///< mean of the target points
+
+ private:
+  double inverse_count_;
+};
+
+/// Mean of the source points and of the target points (computed without overflow, CentroidSum).
 void centroids(const std::vector<Correspondence>& correspondences, Eigen::Vector3d& source_centroid,
                Eigen::Vector3d& target_centroid);
 
