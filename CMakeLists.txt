@@ -54,6 +54,8 @@ target_include_directories(certreg PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# The internal headers (src/sdp/ and the stages'), for the library's own sources only.
+target_include_directories(certreg PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(certreg PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
 set_target_properties(certreg PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME certreg)
 

@@ -58,10 +58,10 @@ bool choleskyAvx2(double* H, int m);
 bool cholesky10Avx2(double* A);
 
 // Two symmetric n x n matrices reduced to tridiagonal form in lockstep, as
-// Iterates::tridiagonalize does (its comment gives the method): a[j * n + i] holds element (i, j),
-// i >= j, of both (lane p the p-th matrix) and is overwritten; v and w are n pairs of workspace;
-// diagonal[i] and off_diagonal[i] receive both matrices' T(i, i) and T(i + 1, i). Each pair of
-// lanes in one 128-bit register, the updates fused (the rounding differs from the portable
+// sdp::StepLengths::tridiagonalize does (its comment gives the method): a[j * n + i] holds element
+// (i, j), i >= j, of both (lane p the p-th matrix) and is overwritten; v and w are n pairs of
+// workspace; diagonal[i] and off_diagonal[i] receive both matrices' T(i, i) and T(i + 1, i). Each
+// pair of lanes in one 128-bit register, the updates fused (the rounding differs from the portable
 // loops').
 void tridiagonalizePairsAvx2(Pair* a, Pair* v, Pair* w, int n, Pair* diagonal, Pair* off_diagonal);
 
