@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "accumulation_kernels.hpp"
+#include "form_internals.hpp"
 #include "rounding.hpp"
 
 namespace certreg {

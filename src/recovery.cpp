@@ -8,6 +8,7 @@
 
 #include "certreg/local_search.hpp"
 #include "certreg/so3.hpp"
+#include "form_internals.hpp"
 
 namespace certreg {
 

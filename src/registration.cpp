@@ -12,6 +12,7 @@
 #include "certreg/local_search.hpp"
 #include "certreg/so3.hpp"
 #include "dual_bound.hpp"
+#include "form_internals.hpp"
 #include "recovery.hpp"
 
 namespace certreg {

@@ -5,6 +5,7 @@ add_executable(certreg_tests
   test_quadratic_form.cpp
   test_relaxation.cpp
   test_sdp_solver.cpp
+  test_sdp_rank_one_polish.cpp
   test_registration.cpp
   test_random_problems.cpp
   test_bad_input.cpp

@@ -11,38 +11,15 @@
 #include "certreg/tools/verify.hpp"
 #include "oracle.hpp"
 #include "rounding.hpp"
+#include "test_utils.hpp"
 
 namespace certreg {
 namespace {
 
-using Matrix13l = Eigen::Matrix<long double, 13, 13>;
+using test::formInLongDouble;
+using test::Matrix13l;
 using Vector3l = Eigen::Matrix<long double, 3, 1>;
 using Matrix3l = Eigen::Matrix<long double, 3, 3>;
-
-// M of eq. 9 term by term in long double from the raw data, centred on the form's centres: the
-// reference for the form's error bound (its own rounding is 2^-11 of double's).
-Matrix13l formInLongDouble(const std::vector<Correspondence>& terms, const QuadraticForm& form) {
-  Matrix13l M = Matrix13l::Zero();
-  for (const Correspondence& c : terms) {
-    const Vector3l x = c.source_point.cast<long double>() - form.source_centre.cast<long double>();
-    const Vector3l y = c.target_point.cast<long double>() - form.target_centre.cast<long double>();
-    const Vector3l d = c.target_direction.cast<long double>();
-    Matrix3l C = Matrix3l::Identity();
-    if (c.information) {
-      C = c.information->cast<long double>();
-    } else if (c.type == PrimitiveType::kLine) {
-      C -= d * d.transpose() / d.squaredNorm();
-    } else if (c.type == PrimitiveType::kPlane) {
-      C = d * d.transpose() / d.squaredNorm();
-    }
-    Eigen::Matrix<long double, 3, 13> N = Eigen::Matrix<long double, 3, 13>::Zero();
-    for (int j = 0; j < 3; ++j) N.block<3, 3>(0, 3 * j) = x(j) * Matrix3l::Identity();
-    N.block<3, 3>(0, 9).setIdentity();
-    N.col(12) = -y;
-    M += static_cast<long double>(c.weight) * N.transpose() * C * N;
-  }
-  return M;
-}
 
 // Every kind of term, weights over 12 orders of magnitude, directions of any length, data far
 // from the origin, and nearly axis-aligned line directions.

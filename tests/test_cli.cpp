@@ -16,6 +16,7 @@
 
 #include "certreg/so3.hpp"
 #include "certreg/version.hpp"
+#include "test_utils.hpp"
 
 namespace {
 
@@ -40,9 +41,9 @@ CliRun runCli(const std::string& arguments) {
   for (std::size_t n; (n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0;)
     out.append(buffer.data(), n);
   const int status = pclose(pipe);
-  std::ifstream err_file(err_path);
   std::stringstream err;
-  err << err_file.rdbuf();
+  err << std::ifstream(err_path).rdbuf();
+  std::remove(err_path.c_str());
   return {WEXITSTATUS(status), out, err.str()};
 }
 
@@ -53,8 +54,8 @@ std::string writeTemp(const std::string& name, const std::string& text) {
 }
 
 TEST(Cli, SolveJsonCertifiesTheSpaceStationOptimum) {
-  const std::string path = std::string(CERTREG_SHARED_DATA_DIR) + "/space_station.txt";
-  if (!std::ifstream(path)) GTEST_SKIP() << "shared data not found at " << path;
+  const std::string path = certreg::test::sharedDataPath("space_station.txt");
+  CERTREG_SKIP_WITHOUT(path);
   const CliRun run = runCli("solve --json " + path);
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const nlohmann::json result = nlohmann::json::parse(run.out);
@@ -241,8 +242,8 @@ TEST(Cli, EvalRangesMakeOneCellPerValue) {
 }
 
 TEST(Cli, EvalSubsetsDrawFromTheFile) {
-  const std::string path = std::string(CERTREG_SHARED_DATA_DIR) + "/space_station.txt";
-  if (!std::ifstream(path)) GTEST_SKIP() << "shared data not found at " << path;
+  const std::string path = certreg::test::sharedDataPath("space_station.txt");
+  CERTREG_SKIP_WITHOUT(path);
   const std::string csv = testing::TempDir() + "eval_subsets.csv";
   const CliRun run = runCli("eval subsets " + path + " --mhat 7,12 --trials 10 --csv " + csv);
   ASSERT_EQ(run.exit_code, 0) << run.err;

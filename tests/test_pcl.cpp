@@ -16,19 +16,19 @@
 #include "certreg/pcl/transformation_estimation_certified.hpp"
 #include "certreg/so3.hpp"
 #include "certreg/tools/scene.hpp"
+#include "test_utils.hpp"
 
 namespace certreg {
 namespace {
 
-constexpr double kDegree = M_PI / 180.0;
-
-std::string sharedData(const std::string& name) {
-  return std::string(CERTREG_SHARED_DATA_DIR) + "/" + name;
-}
+using test::kDegree;
+using test::rotationError;
+using test::sharedDataPath;
+using test::translationError;
 
 template <typename PointT>
 bool loadShared(const std::string& name, pcl::PointCloud<PointT>& cloud) {
-  const std::string path = sharedData(name);
+  const std::string path = sharedDataPath(name);
   return std::ifstream(path).good() && pcl::io::loadPCDFile(path, cloud) == 0;
 }
 
@@ -38,16 +38,6 @@ Eigen::Isometry3d pclTestPose() {
   T.linear() = Eigen::Quaterniond(0.9, 0.1, -0.25, 0.15).normalized().toRotationMatrix();
   T.translation() = Eigen::Vector3d(0.5, -2.0, 1.0);
   return T;
-}
-
-template <typename Matrix>
-double rotationError(const Matrix& T, const Eigen::Isometry3d& truth) {
-  return geodesicAngle(T.template topLeftCorner<3, 3>().template cast<double>(), truth.linear());
-}
-
-template <typename Matrix>
-double translationError(const Matrix& T, const Eigen::Isometry3d& truth) {
-  return (T.template topRightCorner<3, 1>().template cast<double>() - truth.translation()).norm();
 }
 
 template <typename PointT>
@@ -68,7 +58,7 @@ template <typename Scalar>
 void checkBunnyRecovery(double tolerance) {
   pcl::PointCloud<pcl::PointXYZ> source;
   if (!loadShared("bun4.pcd", source))
-    GTEST_SKIP() << "shared data not found at " << sharedData("");
+    GTEST_SKIP() << "shared data not found at " << sharedDataPath("");
   const Eigen::Isometry3d truth = pclTestPose();
   const pcl::PointCloud<pcl::PointXYZ> target = transformed(source, truth);
   TransformationEstimationCertified<pcl::PointXYZ, pcl::PointXYZ, Scalar> estimator;
@@ -190,7 +180,7 @@ TEST(PclIcp, PointToPointOnTheBunnyMatchesPclsSvdEstimatorAndEndsCertified) {
   auto bun0 = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   auto bun4 = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   if (!loadShared("bun0.pcd", *bun0) || !loadShared("bun4.pcd", *bun4)) {
-    GTEST_SKIP() << "shared data not found at " << sharedData("");
+    GTEST_SKIP() << "shared data not found at " << sharedDataPath("");
   }
   auto run = [&](const pcl::registration::TransformationEstimation<pcl::PointXYZ,
                                                                    pcl::PointXYZ>::Ptr& estimator) {
@@ -229,7 +219,7 @@ TEST(PclIcp, WithNormalsConvergesOnTheBunny) {
   auto bun0 = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
   pcl::PointCloud<pcl::PointXYZ> bun4_xyz;
   if (!loadShared("bun0.pcd", *bun0) || !loadShared("bun4.pcd", bun4_xyz)) {
-    GTEST_SKIP() << "shared data not found at " << sharedData("");
+    GTEST_SKIP() << "shared data not found at " << sharedDataPath("");
   }
   // bun4 has no normals: estimate them.
   auto bun4 = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();

@@ -14,6 +14,7 @@
 #include "certreg/pcl/transformation_estimation_certified.hpp"
 #include "certreg/registration.hpp"
 #include "certreg/so3.hpp"
+#include "test_utils.hpp"
 
 namespace certreg {
 namespace {
@@ -109,7 +110,7 @@ TEST(PclMixedMetric, SolvesTheCoresProblemOnTheSameTermsAndWeights) {
     EXPECT_NEAR(certificate.cost, core.cost, 1e-9 * core.cost);
     EXPECT_LE(geodesicAngle(T.topLeftCorner<3, 3>(), core.R_target_source), 1e-7);
     EXPECT_LE((T.topRightCorner<3, 1>() - core.t_target_source).norm(), 1e-7);
-    EXPECT_LE(geodesicAngle(T.topLeftCorner<3, 3>(), truth.linear()), 0.1 * M_PI / 180.0);
+    EXPECT_LE(test::rotationError(T, truth), 0.1 * M_PI / 180.0);
   }
 }
 
@@ -318,7 +319,7 @@ TEST(PclLikeToLikeCorrespondences, WorkInsideIcpAndRecoverTheNoiseFreePose) {
   icp.align(aligned, guess.matrix().cast<float>());
   ASSERT_TRUE(icp.hasConverged());
   const Eigen::Matrix4d T = icp.getFinalTransformation().cast<double>();
-  EXPECT_LE(geodesicAngle(T.topLeftCorner<3, 3>(), truth.linear()), 1e-4);
+  EXPECT_LE(test::rotationError(T, truth), 1e-4);
   EXPECT_LE((T.topRightCorner<3, 1>() - truth.translation()).norm(), 1e-4);
   EXPECT_TRUE(estimator->lastCertificate().certified());
 }

@@ -9,10 +9,14 @@
 #include "accumulation_kernels.hpp"
 #include "certreg/quadratic_form.hpp"
 #include "certreg/tools/synthetic.hpp"
+#include "form_internals.hpp"
 #include "oracle.hpp"
+#include "test_utils.hpp"
 
 namespace certreg {
 namespace {
+
+using test::formInLongDouble;
 
 std::vector<Correspondence> mixedProblem(std::mt19937_64& rng, double shift) {
   SyntheticSettings settings;
@@ -44,29 +48,6 @@ TEST(QuadraticForm, ReproducesSummedSquaredDistances) {
       EXPECT_NEAR(form.cost(R, t), direct, 1e-11 * direct);
     }
   }
-}
-
-// M of eq. 9 term by term in long double, N_i^T C_i N_i with the data centred as buildQuadraticForm
-// centres it.
-Eigen::Matrix<long double, 13, 13> formInLongDouble(const std::vector<Correspondence>& terms,
-                                                    const QuadraticForm& form) {
-  using Vector3ld = Eigen::Matrix<long double, 3, 1>;
-  using Matrix3ld = Eigen::Matrix<long double, 3, 3>;
-  Eigen::Matrix<long double, 13, 13> M = Eigen::Matrix<long double, 13, 13>::Zero();
-  for (const Correspondence& c : terms) {
-    const Vector3ld x = c.source_point.cast<long double>() - form.source_centre.cast<long double>();
-    const Vector3ld y = c.target_point.cast<long double>() - form.target_centre.cast<long double>();
-    const Vector3ld d = c.target_direction.cast<long double>();
-    Matrix3ld C = Matrix3ld::Identity();
-    if (c.type == PrimitiveType::kLine) C -= d * d.transpose() / d.squaredNorm();
-    if (c.type == PrimitiveType::kPlane) C = d * d.transpose() / d.squaredNorm();
-    Eigen::Matrix<long double, 3, 13> N = Eigen::Matrix<long double, 3, 13>::Zero();
-    for (int j = 0; j < 3; ++j) N.block<3, 3>(0, 3 * j) = x(j) * Matrix3ld::Identity();
-    N.block<3, 3>(0, 9).setIdentity();
-    N.col(12) = -y;
-    M += static_cast<long double>(c.weight) * N.transpose() * C * N;
-  }
-  return M;
 }
 
 // The largest |M_jk - exact M_jk| / sqrt(M_jj M_kk), in units of the double epsilon.

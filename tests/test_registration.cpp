@@ -11,11 +11,12 @@
 #include "certreg/tools/synthetic.hpp"
 #include "certreg/tools/verify.hpp"
 #include "oracle.hpp"
+#include "test_utils.hpp"
 
 namespace certreg {
 namespace {
 
-constexpr double kDegree = M_PI / 180.0;
+using test::kDegree;
 
 TEST(Registration, NoiseFreeProblemsReturnTheGeneratingPoseCertified) {
   std::mt19937_64 rng(11);
@@ -52,9 +53,12 @@ TEST(Registration, PoseIsAValidRotationAndTheCostIsRecomputable) {
   EXPECT_TRUE((result.T_target_source().topLeftCorner<3, 3>() == result.R_target_source));
 }
 
-TEST(Registration, SpaceStationReachesTheReferenceOptimum) {
-  const std::string path = std::string(CERTREG_SHARED_DATA_DIR) + "/space_station.txt";
-  if (!std::ifstream(path)) GTEST_SKIP() << "shared data not found at " << path;
+// Each test of this suite holds for both relaxations.
+class RegistrationWithEitherRelaxation : public ::testing::TestWithParam<RelaxationType> {};
+
+TEST_P(RegistrationWithEitherRelaxation, SpaceStationReachesTheReferenceOptimum) {
+  const std::string path = test::sharedDataPath("space_station.txt");
+  CERTREG_SKIP_WITHOUT(path);
   const CorrespondenceFile file = readCorrespondenceFile(path);
   ASSERT_TRUE(file.ok()) << file.error;
   ASSERT_EQ(file.correspondences.size(), 49u);
@@ -62,17 +66,19 @@ TEST(Registration, SpaceStationReachesTheReferenceOptimum) {
   R_reference << -0.99775967, 0.0668582, -0.00237206, -0.06687024, -0.99774695, 0.00542251,
       -0.00200417, 0.00556898, 0.99998248;
   const Eigen::Vector3d t_reference(11.53929853, 6.46939587, -0.40700622);
-  for (RelaxationType type : {RelaxationType::kStrengthened, RelaxationType::kOlsson}) {
-    RegistrationSettings settings;
-    settings.relaxation = type;
-    const RegistrationResult result = solve(file.correspondences, settings);
-    ASSERT_EQ(result.status, RegistrationStatus::kCertified) << result.message();
-    EXPECT_NEAR(result.cost, 0.0147391206, 1e-8 * 0.0147391206);
-    EXPECT_LE(geodesicAngle(result.R_target_source, projectToSO3(R_reference)), 1e-6 * kDegree);
-    EXPECT_LE((result.t_target_source - t_reference).norm(), 1e-6);  // notes give 8 digits
-    EXPECT_EQ(result.effective_count, 3 * 10 + 2 * 12 + 27);
-  }
+  RegistrationSettings settings;
+  settings.relaxation = GetParam();
+  const RegistrationResult result = solve(file.correspondences, settings);
+  ASSERT_EQ(result.status, RegistrationStatus::kCertified) << result.message();
+  EXPECT_NEAR(result.cost, 0.0147391206, 1e-8 * 0.0147391206);
+  EXPECT_LE(geodesicAngle(result.R_target_source, projectToSO3(R_reference)), 1e-6 * kDegree);
+  EXPECT_LE((result.t_target_source - t_reference).norm(), 1e-6);  // notes give 8 digits
+  EXPECT_EQ(result.effective_count, 3 * 10 + 2 * 12 + 27);
 }
+
+INSTANTIATE_TEST_SUITE_P(Relaxations, RegistrationWithEitherRelaxation,
+                         ::testing::Values(RelaxationType::kStrengthened, RelaxationType::kOlsson),
+                         test::relaxationName);
 
 TEST(Registration, NonUnitDirectionsAreNormalised) {
   std::mt19937_64 rng(13);

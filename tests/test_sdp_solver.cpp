@@ -8,77 +8,24 @@
 #include <limits>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
 #include "certreg/sdp_solver.hpp"
 #include "sdp_kernels.hpp"
+#include "sdp_problems.hpp"
+#include "test_utils.hpp"
 
 namespace certreg {
 namespace {
 
-SparseSymmetricMatrix single(int row, int col, double value) {
-  SparseSymmetricMatrix A;
-  A.entries.push_back({std::min(row, col), std::max(row, col), value});
-  return A;
-}
-
-// Lovasz theta: max <J, X> s.t. trace X = 1, X_ij = 0 on the edges; as min <-J, X>.
-SdpProblem lovaszTheta(int n, const std::vector<std::pair<int, int>>& edges) {
-  SdpProblem problem;
-  problem.C = -Eigen::MatrixXd::Ones(n, n);
-  SparseSymmetricMatrix trace;
-  for (int i = 0; i < n; ++i) trace.entries.push_back({i, i, 1.0});
-  problem.A.push_back(trace);
-  for (const auto& [i, j] : edges) problem.A.push_back(single(i, j, 1.0));
-  problem.b = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(problem.A.size()));
-  problem.b(0) = 1.0;
-  return problem;
-}
-
-// Max-cut relaxation: max <L / 4, X> s.t. diag X = 1; as min <-L / 4, X>.
-SdpProblem maxCut(int n, const std::vector<std::pair<int, int>>& edges) {
-  SdpProblem problem;
-  Eigen::MatrixXd L = Eigen::MatrixXd::Zero(n, n);
-  for (const auto& [i, j] : edges) {
-    L(i, i) += 1.0;
-    L(j, j) += 1.0;
-    L(i, j) -= 1.0;
-    L(j, i) -= 1.0;
-  }
-  problem.C = -L / 4.0;
-  for (int i = 0; i < n; ++i) problem.A.push_back(single(i, i, 1.0));
-  problem.b = Eigen::VectorXd::Ones(n);
-  return problem;
-}
-
-std::vector<std::pair<int, int>> cycle(int n) {
-  std::vector<std::pair<int, int>> edges;
-  edges.reserve(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) edges.emplace_back(i, (i + 1) % n);
-  return edges;
-}
-
-std::vector<std::pair<int, int>> complete(int n) {
-  std::vector<std::pair<int, int>> edges;
-  for (int i = 0; i < n; ++i) {
-    for (int j = i + 1; j < n; ++j) edges.emplace_back(i, j);
-  }
-  return edges;
-}
-
-void expectOptimal(const SdpProblem& problem, double optimum,
-                   SdpKernels kernels = SdpKernels::kFastest) {
-  SdpSettings settings;
-  settings.kernels = kernels;
-  SdpSolver solver(settings);
-  const SdpSolution solution = solver.solve(problem);
-  ASSERT_EQ(solution.status, SdpStatus::kOptimal) << toString(solution.status);
-  EXPECT_NEAR(solution.primal_objective, optimum, 1e-8 * (1.0 + std::abs(optimum)));
-  EXPECT_NEAR(solution.dual_objective, optimum, 1e-8 * (1.0 + std::abs(optimum)));
-  EXPECT_LE(solution.primal_infeasibility, 1e-9);
-  EXPECT_LE(solution.dual_infeasibility, 1e-9);
-}
+using test::complete;
+using test::cycle;
+using test::expectOptimal;
+using test::lovaszTheta;
+using test::maxCut;
+using test::single;
 
 TEST(SdpSolver, LovaszThetaOfTheFiveCycleIsSqrtFive) {
   expectOptimal(lovaszTheta(5, cycle(5)), -std::sqrt(5.0));
@@ -104,44 +51,6 @@ TEST(SdpSolver, MaxCutOfTheFiveCycle) {
   // Goemans-Williamson bound of C5: (25 + 5 sqrt 5) / 8, at an X of rank two: not polished.
   expectOptimal(maxCut(5, cycle(5)), -(25.0 + 5.0 * std::sqrt(5.0)) / 8.0);
   EXPECT_FALSE(SdpSolver().solve(maxCut(5, cycle(5))).polished);
-}
-
-TEST(SdpSolver, MaxCutOfAnEvenCycleIsPolishedToItsRankOneSolution) {
-  // C6 is bipartite: the relaxation is tight, its one solution X = x x^T with x alternating in
-  // sign (every edge cut, 6). G = W W^T is diagonal there: no tangent directions.
-  const SdpProblem problem = maxCut(6, cycle(6));
-  expectOptimal(problem, -6.0);
-  const SdpSolution solution = SdpSolver().solve(problem);
-  EXPECT_TRUE(solution.polished);
-  EXPECT_GT(solution.polish_steps, 0);
-  for (int i = 0; i < 6; ++i) {
-    for (int j = 0; j < 6; ++j) {
-      EXPECT_NEAR(solution.X(i, j), (i + j) % 2 == 0 ? 1.0 : -1.0, 1e-9) << i << ", " << j;
-    }
-  }
-  SdpSettings interior_point_only;
-  interior_point_only.rank_one_polish = false;
-  const SdpSolution unpolished = SdpSolver(interior_point_only).solve(problem);
-  ASSERT_EQ(unpolished.status, SdpStatus::kOptimal);
-  EXPECT_FALSE(unpolished.polished);
-  EXPECT_EQ(unpolished.polish_steps, 0);
-  EXPECT_GT(unpolished.iterations, solution.iterations);
-}
-
-TEST(SdpSolver, RankOnePolishRejectsAStationaryPointThatIsNotOptimal) {
-  // Max-cut of the triangle: the relaxation's optimum 9/4 has rank two; the cut x = (1, -1, 1)
-  // (2 edges) is a rank-one point where A(x x^T) = b and (C - A^T y) x = 0 for some y, with
-  // C - A^T y indefinite. Started next to it (the polish is tried from the first iteration on),
-  // Newton's method converges there, and the PSD test must turn that point down.
-  SdpProblem problem = maxCut(3, complete(3));
-  const Eigen::Vector3d cut(1.0, -1.0, 1.0);
-  problem.start_X = cut * cut.transpose() + 0.01 * Eigen::Matrix3d::Identity();
-  problem.start_y = -3.0 * Eigen::VectorXd::Ones(3);  // S = C + 3 I > 0
-  const SdpSolution solution = SdpSolver().solve(problem);
-  ASSERT_EQ(solution.status, SdpStatus::kOptimal);
-  EXPECT_NEAR(solution.primal_objective, -9.0 / 4.0, 1e-8);
-  EXPECT_FALSE(solution.polished);
-  EXPECT_GT(solution.polish_steps, 0);
 }
 
 TEST(SdpSolver, MaxCutOfCompleteGraphs) {
@@ -176,7 +85,10 @@ SdpProblem readSdpa(const std::string& path) {
   return problem;
 }
 
-TEST(SdpSolver, RandomSdpsMatchGoldenValuesFromCsdp) {
+// With each kernel: the 10 x 10 one (random_sdp_3) runs the AVX2 kernels where the CPU has them.
+class SdpSolverWithKernels : public ::testing::TestWithParam<SdpKernels> {};
+
+TEST_P(SdpSolverWithKernels, RandomSdpsMatchGoldenValuesFromCsdp) {
   std::ifstream index(std::string(CERTREG_TEST_DATA_DIR) + "/random_sdps.txt");
   ASSERT_TRUE(index) << "missing tests/data/random_sdps.txt";
   int checked = 0;
@@ -193,9 +105,7 @@ TEST(SdpSolver, RandomSdpsMatchGoldenValuesFromCsdp) {
     const SdpProblem problem = readSdpa(std::string(CERTREG_TEST_DATA_DIR) + "/" + file);
     ASSERT_EQ(problem.C.rows(), n);
     ASSERT_EQ(static_cast<int>(problem.A.size()), m);
-    // Both kernels: the 10 x 10 one (random_sdp_3) runs the AVX2 kernels where the CPU has them.
-    expectOptimal(problem, 0.5 * (primal + dual), SdpKernels::kFastest);
-    expectOptimal(problem, 0.5 * (primal + dual), SdpKernels::kPortable);
+    expectOptimal(problem, 0.5 * (primal + dual), GetParam());
     ++checked;
   }
   EXPECT_EQ(checked, 5);
@@ -334,6 +244,115 @@ TEST(SdpSolver, StartsFromAValidStartAndIgnoresAnInvalidOne) {
   problem.start_X = Eigen::MatrixXd::Identity(4, 4);  // wrong size
   EXPECT_EQ(solver.solve(problem).X, default_start.X);
 }
+
+// On registration SDPs (strengthened relaxations of random problems), with each kernel and with
+// the rank-one polish on and off.
+class SdpSolverWithKernelsAndPolish
+    : public ::testing::TestWithParam<std::tuple<SdpKernels, bool>> {};
+
+TEST_P(SdpSolverWithKernelsAndPolish, ReachesTightTolerancesOnRegistrationSdps) {
+  // Near the optimum X tends to rank one, the Schur complement needs a shift and the step
+  // lengths shorten; the solver's default tolerance (1e-10) and 1e-11 must still be reached on
+  // nearly all registration SDPs, by the interior-point iterations alone (the rank-one polish
+  // off) as well as with the polish. Of these 60, without the refinement of the shifted Newton
+  // step and without equal steps near the optimum, 21 stall at 1e-10 and 43 at 1e-11; with the
+  // refinement alone, 0 and 21; with both, 0 and 1.
+  std::mt19937_64 rng(7);
+  const double sigmas[] = {0.0, 0.01, 0.1, 1.0, 10.0, 100.0, 1000.0};
+  std::vector<SdpProblem> problems;
+  problems.reserve(60);
+  for (int i = 0; i < 60; ++i)
+    problems.push_back(test::randomRegistrationSdp(i, sigmas[i % 7], rng));
+  const auto [kernels, polish] = GetParam();
+  for (double tolerance : {SdpSettings().gap_tolerance, 1e-11}) {
+    SdpSettings settings = SdpSettings::withTolerance(tolerance);
+    settings.kernels = kernels;
+    settings.rank_one_polish = polish;
+    SdpSolver solver(settings);
+    int optimal = 0;
+    for (std::size_t i = 0; i < problems.size(); ++i) {
+      const SdpSolution solution = solver.solve(problems[i]);
+      EXPECT_TRUE(polish || !solution.polished);
+      if (solution.status == SdpStatus::kOptimal) {
+        ++optimal;
+        continue;
+      }
+      EXPECT_EQ(solution.status, SdpStatus::kStalled) << "problem " << i;
+      EXPECT_LE(std::max({solution.relative_gap, solution.primal_infeasibility,
+                          solution.dual_infeasibility}),
+                1e-6)
+          << "problem " << i;
+    }
+    EXPECT_GE(optimal, 57) << "tolerance " << tolerance << ", polish " << polish << ": " << optimal;
+  }
+}
+
+TEST(SdpSolver, AbandonsAStartThatMakesNoProgress) {
+  // The relaxation's start with its multipliers replaced by ones for S0 = Q + 0.001 I (||Q|| = 1,
+  // still positive definite) leaves some noisy SDPs without progress: the steps stay cut short at
+  // the boundary of the cone and the solver stalls (4 of these 60). Abandoning that start for its
+  // own, it reaches the optimum that it finds from its own start alone, and it abandons few
+  // starts that would not have stalled.
+  std::mt19937_64 rng(11);
+  const double sigmas[] = {10.0, 100.0, 1000.0};
+  constexpr double kTolerance = 1e-9;
+  SdpSettings keep_start = SdpSettings::withTolerance(kTolerance);
+  keep_start.start_stall_iterations = 0;
+  SdpSolver keeping(keep_start);
+  SdpSolver solver(SdpSettings::withTolerance(kTolerance));
+  int stalled = 0;
+  int abandoned = 0;
+  for (int i = 0; i < 60; ++i) {
+    SdpProblem problem = test::randomRegistrationSdp(i, sigmas[i % 3], rng);
+    problem.start_y.setZero();
+    for (const Eigen::Index diagonal_column : {0, 3, 5}) problem.start_y(diagonal_column) = -1e-3;
+    problem.start_y(problem.start_y.size() - 1) = -4e-3;
+    const bool kept_optimal = keeping.solve(problem).status == SdpStatus::kOptimal;
+    stalled += kept_optimal ? 0 : 1;
+    const SdpSolution solution = solver.solve(problem);
+    ASSERT_EQ(solution.status, SdpStatus::kOptimal) << "problem " << i;
+    EXPECT_TRUE(kept_optimal || solution.start_abandoned) << "problem " << i;
+    abandoned += solution.start_abandoned ? 1 : 0;
+    problem.start_X.resize(0, 0);
+    problem.start_y.resize(0);
+    const SdpSolution own = solver.solve(problem);
+    EXPECT_FALSE(own.start_abandoned);
+    EXPECT_NEAR(solution.primal_objective, own.primal_objective,
+                4.0 * kTolerance * (1.0 + std::abs(own.primal_objective)))
+        << "problem " << i;
+  }
+  EXPECT_GE(stalled, 3);  // 4 of these 60
+  EXPECT_LE(abandoned, stalled + 2);
+}
+
+TEST(SdpSolver, BothKernelsReachTheSameOptimaOnRegistrationSdps) {
+  // The AVX2 kernels (kFastest, on a CPU that has them) round differently from the portable
+  // ones, and nothing else: on registration SDPs both reach 1e-9 with the same objective to that
+  // accuracy and about as many iterations.
+  std::mt19937_64 rng(11);
+  SdpSettings fastest = SdpSettings::withTolerance(1e-9);
+  SdpSettings portable = fastest;
+  portable.kernels = SdpKernels::kPortable;
+  SdpSolver fastest_solver(fastest);
+  SdpSolver portable_solver(portable);
+  for (int i = 0; i < 40; ++i) {
+    const SdpProblem problem = test::randomRegistrationSdp(i, 0.1 + i % 4, rng);
+    const SdpSolution a = fastest_solver.solve(problem);
+    const SdpSolution b = portable_solver.solve(problem);
+    ASSERT_EQ(a.status, SdpStatus::kOptimal) << "problem " << i;
+    ASSERT_EQ(b.status, SdpStatus::kOptimal) << "problem " << i;
+    EXPECT_NEAR(a.primal_objective, b.primal_objective, 4e-9 * (1.0 + std::abs(b.primal_objective)))
+        << "problem " << i;
+    EXPECT_LE(std::abs(a.iterations - b.iterations), 1) << "problem " << i;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Kernels, SdpSolverWithKernels,
+                         ::testing::Values(SdpKernels::kFastest, SdpKernels::kPortable));
+INSTANTIATE_TEST_SUITE_P(KernelsAndPolish, SdpSolverWithKernelsAndPolish,
+                         ::testing::Combine(::testing::Values(SdpKernels::kFastest,
+                                                              SdpKernels::kPortable),
+                                            ::testing::Bool()));
 
 #if CERTREG_HAVE_AVX2_KERNELS
 // The step lengths' tridiagonal reduction of two matrices at once: each lane's T has the

@@ -144,29 +144,6 @@ class QuadraticFormAccumulator {
   std::int64_t additions_ = 0;  ///< of blocks and batch blocks to the total, for the error bound
 };
 
-/// The centroids of `count` correspondences, summed as they are added: each point enters
-/// divided by the count, so that no partial sum exceeds the largest |coordinate| and none
-/// overflows. After all `count` are added, `source` and `target` are the means.
-class CentroidSum {
- public:
-  explicit CentroidSum(std::size_t count)
-      : inverse_count_(count == 0 ? 0.0 : 1.0 / static_cast<double>(count)) {}
-  void add(const Correspondence& c) {
-    source += inverse_count_ * c.source_point;
-    target += inverse_count_ * c.target_point;
-  }
-
-  Eigen::Vector3d source = Eigen::Vector3d::Zero();  ///< mean of the source points
-  Eigen::Vector3d target = Eigen::Vector3d::Zero();  ///< mean of the target points
-
- private:
-  double inverse_count_;
-};
-
-/// Mean of the source points and of the target points (computed without overflow, CentroidSum).
-void centroids(const std::vector<Correspondence>& correspondences, Eigen::Vector3d& source_centroid,
-               Eigen::Vector3d& target_centroid);
-
 /// Builds M from valid correspondences, centred on their centroids.
 QuadraticForm buildQuadraticForm(const std::vector<Correspondence>& correspondences);
 
@@ -193,8 +170,5 @@ MarginalForm marginalizeTranslation(const QuadraticForm& form, double tolerance)
 /// directions M_tt does not see: the centroids matched there).
 Eigen::Vector3d optimalTranslation(const QuadraticForm& form, const MarginalForm& marginal,
                                    const Eigen::Matrix3d& R_target_source);
-
-/// r~ = [vec(R); 1], vec column-major.
-Vector10d homogeneousRotation(const Eigen::Matrix3d& R);
 
 }  // namespace certreg
