@@ -5,8 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <utility>
 #include <vector>
 
@@ -66,7 +66,7 @@ inline std::vector<std::pair<int, int>> complete(int n) {
 
 // The solver reaches `optimum` within 1e-8 (relative), feasible within 1e-9.
 inline void expectOptimal(const SdpProblem& problem, double optimum,
-                   SdpKernels kernels = SdpKernels::kFastest) {
+                          SdpKernels kernels = SdpKernels::kFastest) {
   SdpSettings settings;
   settings.kernels = kernels;
   SdpSolver solver(settings);

@@ -109,8 +109,8 @@ TEST(RankOnePolish, ReachesTheInteriorPointOptima) {
       EXPECT_GT(solution.polish_steps, 0);
       expectRankOneWithPsdDual(problem, solution, tolerance, static_cast<std::size_t>(i));
       const double tau = polishShift(problem, tolerance);
-      EXPECT_NEAR((solution.S - test::dualMatrix(problem, solution.y)).norm(), tau * std::sqrt(10.0),
-                  1e-12);
+      EXPECT_NEAR((solution.S - test::dualMatrix(problem, solution.y)).norm(),
+                  tau * std::sqrt(10.0), 1e-12);
       EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(solution.S).eigenvalues()(0), 0.0)
           << "problem " << i;
     }

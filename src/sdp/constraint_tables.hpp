@@ -52,8 +52,7 @@ class ConstraintTables {
     constraint_sizes_.clear();
     for (const SparseSymmetricMatrix& A_k : A) {
       constraint_sizes_.push_back(A_k.entries.size());
-      constraint_entries_.insert(constraint_entries_.end(), A_k.entries.begin(),
-                                 A_k.entries.end());
+      constraint_entries_.insert(constraint_entries_.end(), A_k.entries.begin(), A_k.entries.end());
     }
     std::size_t count = 0;  // exactly the terms below: `terms_` holds no other constraints'
     for (const SparseSymmetricMatrix& A_k : A) {
@@ -216,8 +215,7 @@ class ConstraintTables {
           const int first = static_cast<int>(adjoint_values_.size());
           adjoint_constraints_.insert(adjoint_constraints_.end(), constraint.begin() + begin,
                                       constraint.begin() + end);
-          adjoint_values_.insert(adjoint_values_.end(), value.begin() + begin,
-                                 value.begin() + end);
+          adjoint_values_.insert(adjoint_values_.end(), value.begin() + begin, value.begin() + end);
           adjoint_elements_.push_back({index, mirror, first, first + (end - begin)});
         }
       }

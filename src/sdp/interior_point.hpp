@@ -33,9 +33,9 @@ class InteriorPoint {
     resize(n, static_cast<int>(problem.A.size()));
     tables_.set(problem.A, n);
     C_ = problem.C;
-    const ProblemData<N> data{C_,       problem.b, problem.b.norm(), C_.norm(),
-                              settings, settings.kernels == SdpKernels::kFastest &&
-                                            sdp_kernels::haveAvx2()};
+    const ProblemData<N> data{
+        C_,        problem.b, problem.b.norm(),
+        C_.norm(), settings,  settings.kernels == SdpKernels::kFastest && sdp_kernels::haveAvx2()};
     progress_ = Progress{};
     SdpSolution solution;
     progress_.given_start = startFromGiven(problem, data);
@@ -115,12 +115,13 @@ class InteriorPoint {
     if (n == n_ && m == m_) return;
     n_ = n;
     m_ = m;
-    for (Matrix* M : {&C_, &X_, &S_, &S_inv_, &U_X_, &U_S_, &L_X_, &L_S_, &Rd_, &G_, &K_, &dX_,
-                      &dS_, &dX_aff_, &dS_aff_, &T1_, &T2_, &best_X_, &best_S_, &polish_X_}) {
+    for (Matrix* M :
+         {&C_, &X_,  &S_,  &S_inv_,  &U_X_,    &U_S_, &L_X_, &L_S_,    &Rd_,     &G_,
+          &K_, &dX_, &dS_, &dX_aff_, &dS_aff_, &T1_,  &T2_,  &best_X_, &best_S_, &polish_X_}) {
       M->resize(n, n);
     }
-    for (Eigen::VectorXd* v : {&y_, &dy_, &rp_, &base_, &A_S_inv_, &rhs_, &Av_, &best_y_,
-                               &polish_y_}) {
+    for (Eigen::VectorXd* v :
+         {&y_, &dy_, &rp_, &base_, &A_S_inv_, &rhs_, &Av_, &best_y_, &polish_y_}) {
       v->resize(m);
     }
     column_.resize(n);
@@ -326,8 +327,8 @@ class InteriorPoint {
 
   // X += alpha_p dX, (y, S) += alpha_d (dy, dS); false when a step length is not finite.
   bool step(double relative_gap, const ProblemData<N>& data) {
-    auto [alpha_p, alpha_d] = step_lengths_.compute(U_X_, dX_, U_S_, dS_,
-                                                    data.settings.step_fraction, data.use_avx2);
+    auto [alpha_p, alpha_d] =
+        step_lengths_.compute(U_X_, dX_, U_S_, dS_, data.settings.step_fraction, data.use_avx2);
     if (!std::isfinite(alpha_p) || !std::isfinite(alpha_d)) return false;
     // Near the optimum a full dual step beside a shortened primal one drives the small
     // eigenvalues of S below mu / lambda(X), and the next primal steps shorten further: there
@@ -343,8 +344,7 @@ class InteriorPoint {
     return true;
   }
 
-  SdpSolution finish(Stop stop, int iterations, const ProblemData<N>& data,
-                     SdpSolution& solution) {
+  SdpSolution finish(Stop stop, int iterations, const ProblemData<N>& data, SdpSolution& solution) {
     solution.status = stop.status;
     solution.iterations = iterations;
     if (stop.use_best && std::isfinite(progress_.best_merit)) {

@@ -133,7 +133,7 @@ class RankOnePolish {
   bool projected() const { return projected_; }  // the point taken has projected multipliers
 
  private:
-  static constexpr int kPowerIterations = 3;  // X_0's leading eigenvector, enough for a start
+  static constexpr int kPowerIterations = 3;      // X_0's leading eigenvector, enough for a start
   static constexpr double kRankOneTail = 0.3;     // trace - lambda_1 <= 0.3 lambda_1
   static constexpr double kRankThreshold = 1e-4;  // rank: diagonal above 1e-4 of its largest
   static constexpr double kRequiredGain = 0.5;    // each step at least halves the merit

@@ -108,8 +108,8 @@ class SchurComplement {
   // summed at once in local vectors, which stay in registers and give two independent chains of
   // additions (4% of a solve against one column at a time); at a dynamic size one column at a
   // time in B itself, since a local vector would allocate.
-  void formSandwich(const ConstraintTables<N>& tables, int l, const Matrix& X,
-                    const Matrix& S_inv, bool use_avx2) {
+  void formSandwich(const ConstraintTables<N>& tables, int l, const Matrix& X, const Matrix& S_inv,
+                    bool use_avx2) {
     if constexpr (N == Eigen::Dynamic) {
       static_cast<void>(use_avx2);
       for (int j = 0; j < X.cols(); ++j) {
