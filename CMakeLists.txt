@@ -44,6 +44,7 @@ add_library(certreg
   src/accumulation_kernels.cpp
   src/so3.cpp
   src/registration.cpp
+  src/robust_registration.cpp
   src/certificate.cpp
   src/dual_bound.cpp
   src/recovery.cpp

@@ -7,6 +7,7 @@
 #include "certreg/quadratic_form.hpp"
 #include "certreg/registration.hpp"
 #include "certreg/relaxation.hpp"
+#include "certreg/robust_registration.hpp"
 #include "certreg/sdp_solver.hpp"
 #include "certreg/so3.hpp"
 #include "certreg/version.hpp"

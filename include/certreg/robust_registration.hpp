@@ -1,0 +1,83 @@
+#pragma once
+
+// Registration with outliers: graduated non-convexity on the truncated least squares cost
+// (GNC-TLS; Yang, Antonante, Tzoumas, Carlone, "Graduated Non-Convexity for Robust Spatial
+// Perception", RA-L 2020), with the certified weighted solve as its inner step, then the certified
+// least-squares solve on the inliers it finds.
+//
+// What is proved: the pose is the certified global optimum of the least-squares problem on the
+// returned inlier set (status kCertified, the certificate of `inlier_result`). The inlier set
+// itself is the robust estimate: GNC is a heuristic for the TLS problem, and no claim is made that
+// it is the TLS optimum.
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "certreg/correspondence.hpp"
+#include "certreg/registration.hpp"
+
+namespace certreg {
+
+struct RobustSettings {
+  /// The noise bound c: correspondence i is an inlier when its residual sqrt(squaredDistance) is
+  /// at most c_i; the TLS cost is sum_i min(r_i^2, c_i^2). One bound for all ...
+  double noise_bound = 0.0;
+  /// ... or one a correspondence, in their order (when not empty, it replaces noise_bound).
+  std::vector<double> noise_bounds;
+  /// mu, GNC's control of the surrogate's non-convexity, grows by this factor an iteration
+  /// (the paper's 1.4).
+  double mu_factor = 1.4;
+  int max_iterations = 100;  ///< GNC iterations at most
+  /// GNC stops when every weight is within this of 0 or 1 and no weight changed by more than it
+  /// in the last iteration.
+  double weight_tolerance = 1e-6;
+  /// The inner weighted solves and the final least-squares solve on the inliers.
+  RegistrationSettings registration;
+};
+
+struct RobustResult {
+  static constexpr double kNotComputed = std::numeric_limits<double>::quiet_NaN();
+
+  /// Of the least-squares solve on the inliers (inlier_result); kDegenerate when the inliers are
+  /// too few to determine the pose (m_hat < 7); kInvalidInput for bad settings or input.
+  RegistrationStatus status = RegistrationStatus::kInvalidInput;
+  Eigen::Matrix3d R_target_source = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_target_source = Eigen::Vector3d::Zero();
+  /// Indices into the input, ascending: the correspondences with r_i <= c_i at the returned pose
+  /// (GNC's inliers, re-selected at the certified pose until the set is stable, at most
+  /// kSelectionRounds times; when it is not stable by then, the set the pose was solved on).
+  std::vector<std::size_t> inliers;
+  double tls_cost = kNotComputed;    ///< sum_i min(r_i^2, c_i^2) at the returned pose
+  int gnc_iterations = 0;            ///< weighted solves after the first least-squares one
+  /// The certified least-squares solve on the inliers: cost, lower bound, gaps, certificate.
+  RegistrationResult inlier_result;
+  double solve_time_us = 0.0;
+  std::optional<std::size_t> offending_index;  ///< the correspondence an input error is about
+  std::string reason;                          ///< why the status is not certified, if known
+
+  bool certified() const { return status == RegistrationStatus::kCertified; }
+  Eigen::Matrix4d T_target_source() const;  ///< 4x4 homogeneous
+};
+
+/// GNC-TLS over any mix of correspondences (points, lines, planes, information matrices,
+/// weights). Holds the inner solver's workspace; one instance per thread.
+class RobustRegistration {
+ public:
+  static constexpr int kSelectionRounds = 5;
+
+  explicit RobustRegistration(RobustSettings settings = {});
+
+  RobustResult solve(const std::vector<Correspondence>& correspondences);
+
+  const RobustSettings& settings() const { return settings_; }
+
+ private:
+  RobustSettings settings_;
+  Registration registration_;
+};
+
+}  // namespace certreg

@@ -1,0 +1,179 @@
+#include "certreg/robust_registration.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+
+namespace certreg {
+
+Eigen::Matrix4d RobustResult::T_target_source() const {
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.topLeftCorner<3, 3>() = R_target_source;
+  T.topRightCorner<3, 1>() = t_target_source;
+  return T;
+}
+
+namespace {
+
+// Why the settings cannot be used for `count` correspondences; empty when they can.
+std::string settingsError(const RobustSettings& settings, std::size_t count) {
+  const auto usable = [](double bound) { return bound > 0.0 && std::isfinite(bound); };
+  if (!settings.noise_bounds.empty()) {
+    if (settings.noise_bounds.size() != count) {
+      return "noise_bounds has " + std::to_string(settings.noise_bounds.size()) + " values for " +
+             std::to_string(count) + " correspondences";
+    }
+    for (std::size_t i = 0; i < count; ++i) {
+      if (!usable(settings.noise_bounds[i])) {
+        return "noise bound " + std::to_string(i) + " is not a positive finite number";
+      }
+    }
+  } else if (!usable(settings.noise_bound)) {
+    return "the noise bound must be a positive finite number";
+  }
+  if (!(settings.mu_factor > 1.0) || !std::isfinite(settings.mu_factor)) {
+    return "mu_factor must be a finite number above 1";
+  }
+  if (settings.max_iterations < 0) return "max_iterations must not be negative";
+  if (!(settings.weight_tolerance >= 0.0 && settings.weight_tolerance < 0.5)) {
+    return "weight_tolerance must be in [0, 0.5)";
+  }
+  return {};
+}
+
+// The TLS weight of a residual r^2 with bound c^2 at mu: the minimiser of GNC's surrogate
+// (Yang et al. 2020, Prop. 4): 1 inside mu / (mu + 1) c^2, 0 beyond (mu + 1) / mu c^2, and
+// c / r sqrt(mu (mu + 1)) - mu between.
+double tlsWeight(double r2, double c2, double mu) {
+  if (r2 <= mu / (mu + 1.0) * c2) return 1.0;
+  if (r2 >= (mu + 1.0) / mu * c2) return 0.0;
+  return std::sqrt(c2 / r2 * mu * (mu + 1.0)) - mu;
+}
+
+void squaredResiduals(const std::vector<Correspondence>& correspondences,
+                      const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                      std::vector<double>& r2) {
+  for (std::size_t i = 0; i < correspondences.size(); ++i) {
+    r2[i] = squaredDistance(correspondences[i], R, t);
+  }
+}
+
+}  // namespace
+
+RobustRegistration::RobustRegistration(RobustSettings settings)
+    : settings_(std::move(settings)), registration_(settings_.registration) {}
+
+RobustResult RobustRegistration::solve(const std::vector<Correspondence>& correspondences) {
+  const auto start = std::chrono::steady_clock::now();
+  RobustResult result;
+  const auto finish = [&] {
+    result.solve_time_us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start)
+            .count();
+    return result;
+  };
+  const std::size_t count = correspondences.size();
+  if (count == 0) {
+    result.reason = "no correspondences";
+    return finish();
+  }
+  result.reason = settingsError(settings_, count);
+  if (!result.reason.empty()) return finish();
+  for (std::size_t i = 0; i < count; ++i) {
+    const CorrespondenceError error = validateCorrespondence(correspondences[i]);
+    if (error != CorrespondenceError::kNone) {
+      result.offending_index = i;
+      result.reason = toString(error);
+      return finish();
+    }
+  }
+  std::vector<double> c2(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    const double c = settings_.noise_bounds.empty() ? settings_.noise_bound
+                                                    : settings_.noise_bounds[i];
+    c2[i] = c * c;
+  }
+
+  // GNC from the least-squares pose on all correspondences (weights 1).
+  RegistrationResult current = registration_.solve(correspondences);
+  if (current.status == RegistrationStatus::kInvalidInput) {
+    result.reason = current.reason;
+    return finish();
+  }
+  Eigen::Matrix3d R = current.R_target_source;
+  Eigen::Vector3d t = current.t_target_source;
+  std::vector<double> r2(count);
+  squaredResiduals(correspondences, R, t, r2);
+  // The largest mu at which the surrogate is convex at every residual (Yang et al. 2020, Rem. 5).
+  double mu = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < count; ++i) {
+    if (2.0 * r2[i] > c2[i]) mu = std::min(mu, c2[i] / (2.0 * r2[i] - c2[i]));
+  }
+  std::vector<double> weights(count, 1.0);
+  std::vector<Correspondence> weighted;
+  weighted.reserve(count);
+  for (int iteration = 0; std::isfinite(mu) && iteration < settings_.max_iterations; ++iteration) {
+    double change = 0.0;
+    bool binary = true;
+    for (std::size_t i = 0; i < count; ++i) {
+      const double w = tlsWeight(r2[i], c2[i], mu);
+      change = std::max(change, std::abs(w - weights[i]));
+      binary = binary && std::min(w, 1.0 - w) <= settings_.weight_tolerance;
+      weights[i] = w;
+    }
+    if (binary && change <= settings_.weight_tolerance) break;
+    weighted.clear();
+    for (std::size_t i = 0; i < count; ++i) {
+      if (weights[i] <= 0.0) continue;
+      weighted.push_back(correspondences[i]);
+      weighted.back().weight *= weights[i];
+    }
+    current = registration_.solve(weighted);
+    ++result.gnc_iterations;
+    if (current.status == RegistrationStatus::kInvalidInput) break;  // too few weighted: stop
+    R = current.R_target_source;
+    t = current.t_target_source;
+    squaredResiduals(correspondences, R, t, r2);
+    mu *= settings_.mu_factor;
+  }
+
+  // The certified least-squares solve on the inliers, re-selected at its pose until stable.
+  std::vector<std::size_t> inliers;
+  for (std::size_t i = 0; i < count; ++i) {
+    if (r2[i] <= c2[i]) inliers.push_back(i);
+  }
+  std::vector<Correspondence> subset;
+  for (int round = 0; round < kSelectionRounds; ++round) {
+    subset.clear();
+    for (const std::size_t i : inliers) subset.push_back(correspondences[i]);
+    result.inlier_result = registration_.solve(subset);
+    result.inliers = inliers;
+    if (result.inlier_result.status == RegistrationStatus::kInvalidInput) break;
+    R = result.inlier_result.R_target_source;
+    t = result.inlier_result.t_target_source;
+    squaredResiduals(correspondences, R, t, r2);
+    std::vector<std::size_t> reselected;
+    for (std::size_t i = 0; i < count; ++i) {
+      if (r2[i] <= c2[i]) reselected.push_back(i);
+    }
+    if (reselected == inliers) break;
+    inliers = std::move(reselected);
+  }
+  result.R_target_source = R;
+  result.t_target_source = t;
+  squaredResiduals(correspondences, R, t, r2);
+  result.tls_cost = 0.0;
+  for (std::size_t i = 0; i < count; ++i) result.tls_cost += std::min(r2[i], c2[i]);
+  if (result.inlier_result.status == RegistrationStatus::kInvalidInput) {
+    result.status = RegistrationStatus::kDegenerate;
+    result.reason = "the " + std::to_string(result.inliers.size()) +
+                    " inliers do not determine the pose: " + result.inlier_result.reason;
+  } else {
+    result.status = result.inlier_result.status;
+    result.reason = result.inlier_result.reason;
+  }
+  return finish();
+}
+
+}  // namespace certreg

@@ -1,0 +1,177 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "certreg/registration.hpp"
+#include "certreg/robust_registration.hpp"
+#include "certreg/so3.hpp"
+#include "certreg/tools/synthetic.hpp"
+#include "test_utils.hpp"
+
+namespace certreg {
+namespace {
+
+using test::kDegree;
+
+// A synthetic problem (radius 10, noise sigma 0.01 per axis) whose first `outliers` targets are
+// replaced by points uniform in the cube [-10, 10]^3.
+struct OutlierProblem {
+  SyntheticProblem problem;
+  std::set<std::size_t> outliers;
+};
+
+OutlierProblem withOutliers(const PrimitiveMix& mix, double outlier_rate, std::mt19937_64& rng) {
+  SyntheticSettings settings;
+  settings.mix = mix;
+  settings.sigma = 0.01;
+  OutlierProblem out{generateProblem(settings, rng), {}};
+  std::uniform_real_distribution<double> cube(-10.0, 10.0);
+  const auto count = out.problem.correspondences.size();
+  const auto outliers = static_cast<std::size_t>(outlier_rate * static_cast<double>(count));
+  for (std::size_t i = 0; i < outliers; ++i) {
+    out.problem.correspondences[i].target_point = Eigen::Vector3d(cube(rng), cube(rng), cube(rng));
+    out.outliers.insert(i);
+  }
+  return out;
+}
+
+RobustSettings boundOf(double noise_bound) {
+  RobustSettings settings;
+  settings.noise_bound = noise_bound;
+  return settings;
+}
+
+// The pose within the noise, the true inliers found, the outliers rejected, and the certificate
+// that of the least-squares problem on the inliers: its cost recomputed from the data, its lower
+// bound no higher than the cost of the true pose on the same inliers.
+void expectRecovered(const OutlierProblem& data, const RobustResult& result, double noise_bound) {
+  const SyntheticProblem& problem = data.problem;
+  ASSERT_EQ(result.status, RegistrationStatus::kCertified) << result.reason;
+  EXPECT_LE(geodesicAngle(result.R_target_source, problem.R_target_source), 0.5 * kDegree);
+  EXPECT_LE((result.t_target_source - problem.t_target_source).norm(), 0.1);
+  std::size_t true_inliers_found = 0;
+  double inlier_cost = 0.0;
+  double true_pose_cost = 0.0;
+  for (const std::size_t i : result.inliers) {
+    const Correspondence& c = problem.correspondences[i];
+    const double r2 = squaredDistance(c, result.R_target_source, result.t_target_source);
+    EXPECT_LE(r2, noise_bound * noise_bound) << "inlier " << i;
+    inlier_cost += r2;
+    true_pose_cost += squaredDistance(c, problem.R_target_source, problem.t_target_source);
+    if (data.outliers.count(i) == 0) ++true_inliers_found;
+  }
+  const std::size_t true_inliers = problem.correspondences.size() - data.outliers.size();
+  EXPECT_EQ(true_inliers_found, true_inliers);
+  EXPECT_LE(result.inliers.size() - true_inliers_found, 1u);  // an outlier may fall inside
+  EXPECT_NEAR(result.inlier_result.cost, inlier_cost, 1e-9 * inlier_cost);
+  EXPECT_LE(result.inlier_result.lower_bound, true_pose_cost);
+  EXPECT_LE(result.tls_cost, inlier_cost + noise_bound * noise_bound *
+                                               static_cast<double>(problem.correspondences.size() -
+                                                                   result.inliers.size()) *
+                                               (1.0 + 1e-12));
+}
+
+TEST(RobustRegistration, PointsWithHalfAndFourFifthsOutliers) {
+  std::mt19937_64 rng(101);
+  constexpr double kBound = 0.06;  // 3.5 sigma of a point's residual norm
+  RobustRegistration robust(boundOf(kBound));
+  for (const double rate : {0.5, 0.8}) {
+    for (int trial = 0; trial < 5; ++trial) {
+      SCOPED_TRACE("rate " + std::to_string(rate) + ", trial " + std::to_string(trial));
+      const OutlierProblem data = withOutliers({200, 0, 0}, rate, rng);
+      const RobustResult result = robust.solve(data.problem.correspondences);
+      expectRecovered(data, result, kBound);
+      // Least squares on the same data is far off: the test can tell the two apart.
+      const RegistrationResult plain = certreg::solve(data.problem.correspondences);
+      EXPECT_GT(geodesicAngle(plain.R_target_source, data.problem.R_target_source), 2.0 * kDegree);
+    }
+  }
+}
+
+TEST(RobustRegistration, MixedPrimitivesWithHalfOutliers) {
+  std::mt19937_64 rng(102);
+  constexpr double kBound = 0.06;
+  RobustRegistration robust(boundOf(kBound));
+  for (int trial = 0; trial < 5; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const OutlierProblem data = withOutliers({60, 60, 80}, 0.5, rng);
+    expectRecovered(data, robust.solve(data.problem.correspondences), kBound);
+  }
+}
+
+TEST(RobustRegistration, WithoutOutliersItIsTheLeastSquaresSolution) {
+  std::mt19937_64 rng(103);
+  const OutlierProblem data = withOutliers({20, 10, 10}, 0.0, rng);
+  const RobustResult result = RobustRegistration(boundOf(0.06)).solve(data.problem.correspondences);
+  const RegistrationResult plain = certreg::solve(data.problem.correspondences);
+  ASSERT_TRUE(result.certified() && plain.certified());
+  EXPECT_EQ(result.inliers.size(), data.problem.correspondences.size());
+  EXPECT_LE(geodesicAngle(result.R_target_source, plain.R_target_source), 1e-9);
+  EXPECT_NEAR(result.inlier_result.cost, plain.cost, 1e-9 * plain.cost);
+  EXPECT_EQ(result.gnc_iterations, 0);  // every residual within the bound: GNC has nothing to do
+}
+
+TEST(RobustRegistration, PerCorrespondenceBoundsEqualToOneBoundGiveTheSameAnswer) {
+  std::mt19937_64 rng(104);
+  const OutlierProblem data = withOutliers({100, 0, 40}, 0.5, rng);
+  RobustSettings each;
+  each.noise_bounds.assign(data.problem.correspondences.size(), 0.06);
+  const RobustResult one = RobustRegistration(boundOf(0.06)).solve(data.problem.correspondences);
+  const RobustResult many = RobustRegistration(each).solve(data.problem.correspondences);
+  EXPECT_EQ(one.inliers, many.inliers);
+  EXPECT_EQ(one.R_target_source, many.R_target_source);
+  // A bound of 1e3 on one outlier makes it an inlier of the TLS cost.
+  each.noise_bounds[0] = 1e3;
+  const RobustResult loosened = RobustRegistration(each).solve(data.problem.correspondences);
+  ASSERT_FALSE(loosened.inliers.empty());
+  EXPECT_EQ(loosened.inliers.front(), 0u);
+}
+
+TEST(RobustRegistration, TooFewInliersAreDegenerateNeverCertified) {
+  std::mt19937_64 rng(105);
+  const OutlierProblem data = withOutliers({30, 0, 0}, 0.9, rng);  // 3 true inliers: m_hat 9
+  const RobustResult result = RobustRegistration(boundOf(1e-9)).solve(data.problem.correspondences);
+  EXPECT_EQ(result.status, RegistrationStatus::kDegenerate) << result.reason;
+  EXPECT_FALSE(result.certified());
+  EXPECT_NE(result.reason.find("inliers do not determine the pose"), std::string::npos)
+      << result.reason;
+}
+
+TEST(RobustRegistration, RejectsBadSettingsAndInput) {
+  std::mt19937_64 rng(106);
+  const std::vector<Correspondence> valid = withOutliers({10, 0, 0}, 0.0, rng).problem.correspondences;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const double bound : {0.0, -1.0, nan, inf}) {
+    const RobustResult result = RobustRegistration(boundOf(bound)).solve(valid);
+    EXPECT_EQ(result.status, RegistrationStatus::kInvalidInput) << bound;
+    EXPECT_EQ(result.reason, "the noise bound must be a positive finite number") << bound;
+  }
+  RobustSettings wrong_count = boundOf(0.1);
+  wrong_count.noise_bounds = {0.1, 0.1};
+  EXPECT_EQ(RobustRegistration(wrong_count).solve(valid).reason,
+            "noise_bounds has 2 values for 10 correspondences");
+  RobustSettings one_bad = boundOf(0.1);
+  one_bad.noise_bounds.assign(valid.size(), 0.1);
+  one_bad.noise_bounds[3] = nan;
+  EXPECT_EQ(RobustRegistration(one_bad).solve(valid).reason,
+            "noise bound 3 is not a positive finite number");
+  RobustSettings flat = boundOf(0.1);
+  flat.mu_factor = 1.0;
+  EXPECT_EQ(RobustRegistration(flat).solve(valid).reason, "mu_factor must be a finite number above 1");
+  EXPECT_EQ(RobustRegistration(boundOf(0.1)).solve({}).reason, "no correspondences");
+  std::vector<Correspondence> negative = valid;
+  negative[4].weight = -1.0;
+  const RobustResult bad_input = RobustRegistration(boundOf(0.1)).solve(negative);
+  EXPECT_EQ(bad_input.status, RegistrationStatus::kInvalidInput);
+  EXPECT_EQ(bad_input.offending_index, 4u);
+  EXPECT_EQ(bad_input.reason, "negative weight");
+}
+
+}  // namespace
+}  // namespace certreg
