@@ -15,6 +15,8 @@ endif()
 
 include(GNUInstallDirs)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+find_package(Cliquer REQUIRED)
 
 # Warnings for our own targets only.
 add_library(certreg_warnings INTERFACE)
@@ -45,6 +47,8 @@ add_library(certreg
   src/so3.cpp
   src/registration.cpp
   src/robust_registration.cpp
+  src/pruning.cpp
+  src/maximum_clique.c
   src/certificate.cpp
   src/dual_bound.cpp
   src/recovery.cpp
@@ -58,7 +62,8 @@ target_include_directories(certreg PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # The internal headers (src/sdp/ and the stages'), for the library's own sources only.
 target_include_directories(certreg PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(certreg PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
+target_link_libraries(certreg PUBLIC Eigen3::Eigen PRIVATE Cliquer::Cliquer
+  $<BUILD_INTERFACE:certreg_warnings>)
 set_target_properties(certreg PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME certreg)
 
 # The tools around the solver: correspondence files, the synthetic generator, scenes and the
@@ -128,5 +133,5 @@ configure_package_config_file(cmake/certregConfig.cmake.in
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/certregConfigVersion.cmake
   COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/certregConfig.cmake
-  ${CMAKE_CURRENT_BINARY_DIR}/certregConfigVersion.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/certregConfigVersion.cmake cmake/FindCliquer.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/certreg)

@@ -4,7 +4,7 @@
 # with --benchmarks, Google Benchmark and the SDPA peer (docs/benchmarks.md).
 set -euo pipefail
 packages=(build-essential cmake ninja-build libeigen3-dev libgtest-dev libcli11-dev
-          nlohmann-json3-dev libpcl-dev)
+          nlohmann-json3-dev libpcl-dev libcliquer-dev)
 for option in "$@"; do
   case "$option" in
     --hardening) packages+=(clang libclang-rt-14-dev clang-tidy clang-format) ;;

@@ -4,6 +4,9 @@
 #include <chrono>
 #include <cmath>
 #include <string>
+#include <utility>
+
+#include "pruning.hpp"
 
 namespace certreg {
 
@@ -51,9 +54,8 @@ double tlsWeight(double r2, double c2, double mu) {
   return std::sqrt(c2 / r2 * mu * (mu + 1.0)) - mu;
 }
 
-void squaredResiduals(const std::vector<Correspondence>& correspondences,
-                      const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
-                      std::vector<double>& r2) {
+void squaredResiduals(const std::vector<Correspondence>& correspondences, const Eigen::Matrix3d& R,
+                      const Eigen::Vector3d& t, std::vector<double>& r2) {
   for (std::size_t i = 0; i < correspondences.size(); ++i) {
     r2[i] = squaredDistance(correspondences[i], R, t);
   }
@@ -64,47 +66,18 @@ void squaredResiduals(const std::vector<Correspondence>& correspondences,
 RobustRegistration::RobustRegistration(RobustSettings settings)
     : settings_(std::move(settings)), registration_(settings_.registration) {}
 
-RobustResult RobustRegistration::solve(const std::vector<Correspondence>& correspondences) {
-  const auto start = std::chrono::steady_clock::now();
-  RobustResult result;
-  const auto finish = [&] {
-    result.solve_time_us =
-        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start)
-            .count();
-    return result;
-  };
+bool RobustRegistration::graduate(const std::vector<Correspondence>& correspondences,
+                                  const std::vector<double>& c2, Pose& pose, int& iterations,
+                                  std::string& reason) {
   const std::size_t count = correspondences.size();
-  if (count == 0) {
-    result.reason = "no correspondences";
-    return finish();
-  }
-  result.reason = settingsError(settings_, count);
-  if (!result.reason.empty()) return finish();
-  for (std::size_t i = 0; i < count; ++i) {
-    const CorrespondenceError error = validateCorrespondence(correspondences[i]);
-    if (error != CorrespondenceError::kNone) {
-      result.offending_index = i;
-      result.reason = toString(error);
-      return finish();
-    }
-  }
-  std::vector<double> c2(count);
-  for (std::size_t i = 0; i < count; ++i) {
-    const double c = settings_.noise_bounds.empty() ? settings_.noise_bound
-                                                    : settings_.noise_bounds[i];
-    c2[i] = c * c;
-  }
-
-  // GNC from the least-squares pose on all correspondences (weights 1).
-  RegistrationResult current = registration_.solve(correspondences);
+  RegistrationResult current = registration_.solve(correspondences);  // weights 1
   if (current.status == RegistrationStatus::kInvalidInput) {
-    result.reason = current.reason;
-    return finish();
+    reason = current.reason;
+    return false;
   }
-  Eigen::Matrix3d R = current.R_target_source;
-  Eigen::Vector3d t = current.t_target_source;
+  pose = {current.R_target_source, current.t_target_source};
   std::vector<double> r2(count);
-  squaredResiduals(correspondences, R, t, r2);
+  squaredResiduals(correspondences, pose.R, pose.t, r2);
   // The largest mu at which the surrogate is convex at every residual (Yang et al. 2020, Rem. 5).
   double mu = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < count; ++i) {
@@ -130,15 +103,21 @@ RobustResult RobustRegistration::solve(const std::vector<Correspondence>& corres
       weighted.back().weight *= weights[i];
     }
     current = registration_.solve(weighted);
-    ++result.gnc_iterations;
+    ++iterations;
     if (current.status == RegistrationStatus::kInvalidInput) break;  // too few weighted: stop
-    R = current.R_target_source;
-    t = current.t_target_source;
-    squaredResiduals(correspondences, R, t, r2);
+    pose = {current.R_target_source, current.t_target_source};
+    squaredResiduals(correspondences, pose.R, pose.t, r2);
     mu *= settings_.mu_factor;
   }
+  return true;
+}
 
-  // The certified least-squares solve on the inliers, re-selected at its pose until stable.
+RobustResult RobustRegistration::certifyInliers(const std::vector<Correspondence>& correspondences,
+                                                const std::vector<double>& c2, Pose pose) {
+  const std::size_t count = correspondences.size();
+  RobustResult result;
+  std::vector<double> r2(count);
+  squaredResiduals(correspondences, pose.R, pose.t, r2);
   std::vector<std::size_t> inliers;
   for (std::size_t i = 0; i < count; ++i) {
     if (r2[i] <= c2[i]) inliers.push_back(i);
@@ -150,9 +129,8 @@ RobustResult RobustRegistration::solve(const std::vector<Correspondence>& corres
     result.inlier_result = registration_.solve(subset);
     result.inliers = inliers;
     if (result.inlier_result.status == RegistrationStatus::kInvalidInput) break;
-    R = result.inlier_result.R_target_source;
-    t = result.inlier_result.t_target_source;
-    squaredResiduals(correspondences, R, t, r2);
+    pose = {result.inlier_result.R_target_source, result.inlier_result.t_target_source};
+    squaredResiduals(correspondences, pose.R, pose.t, r2);
     std::vector<std::size_t> reselected;
     for (std::size_t i = 0; i < count; ++i) {
       if (r2[i] <= c2[i]) reselected.push_back(i);
@@ -160,9 +138,9 @@ RobustResult RobustRegistration::solve(const std::vector<Correspondence>& corres
     if (reselected == inliers) break;
     inliers = std::move(reselected);
   }
-  result.R_target_source = R;
-  result.t_target_source = t;
-  squaredResiduals(correspondences, R, t, r2);
+  result.R_target_source = pose.R;
+  result.t_target_source = pose.t;
+  squaredResiduals(correspondences, pose.R, pose.t, r2);
   result.tls_cost = 0.0;
   for (std::size_t i = 0; i < count; ++i) result.tls_cost += std::min(r2[i], c2[i]);
   if (result.inlier_result.status == RegistrationStatus::kInvalidInput) {
@@ -173,7 +151,73 @@ RobustResult RobustRegistration::solve(const std::vector<Correspondence>& corres
     result.status = result.inlier_result.status;
     result.reason = result.inlier_result.reason;
   }
-  return finish();
+  return result;
+}
+
+RobustResult RobustRegistration::solve(const std::vector<Correspondence>& correspondences) {
+  const auto start = std::chrono::steady_clock::now();
+  RobustResult result;
+  const auto finish = [&](RobustResult& chosen) {
+    chosen.solve_time_us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+    return chosen;
+  };
+  const std::size_t count = correspondences.size();
+  if (count == 0) {
+    result.reason = "no correspondences";
+    return finish(result);
+  }
+  result.reason = settingsError(settings_, count);
+  if (!result.reason.empty()) return finish(result);
+  for (std::size_t i = 0; i < count; ++i) {
+    const CorrespondenceError error = validateCorrespondence(correspondences[i]);
+    if (error != CorrespondenceError::kNone) {
+      result.offending_index = i;
+      result.reason = toString(error);
+      return finish(result);
+    }
+  }
+  std::vector<double> c2(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    const double c =
+        settings_.noise_bounds.empty() ? settings_.noise_bound : settings_.noise_bounds[i];
+    c2[i] = c * c;
+  }
+
+  // Candidate poses: GNC on every correspondence, and GNC on the maximum clique of consistent
+  // points with the other kinds; the candidate whose certified inlier fit has the lowest TLS
+  // cost over every correspondence (the global consensus) is the answer.
+  int iterations = 0;
+  Pose pose;
+  if (!graduate(correspondences, c2, pose, iterations, result.reason)) return finish(result);
+  result = certifyInliers(correspondences, c2, pose);
+  std::size_t points = 0;
+  for (const Correspondence& c : correspondences) points += isPlainPoint(c) ? 1 : 0;
+  std::size_t inlier_points = 0;
+  for (const std::size_t i : result.inliers) inlier_points += isPlainPoint(correspondences[i]);
+  if (static_cast<double>(inlier_points) <
+      settings_.prune_below_inlier_fraction * static_cast<double>(points)) {
+    const std::vector<std::size_t> clique = consistentPoints(correspondences, c2, 0);
+    if (!clique.empty()) {
+      std::vector<char> kept(count, 1);
+      for (std::size_t i = 0; i < count; ++i) kept[i] = isPlainPoint(correspondences[i]) ? 0 : 1;
+      for (const std::size_t i : clique) kept[i] = 1;
+      std::vector<Correspondence> pruned;
+      std::vector<double> pruned_c2;
+      for (std::size_t i = 0; i < count; ++i) {
+        if (kept[i] == 0) continue;
+        pruned.push_back(correspondences[i]);
+        pruned_c2.push_back(c2[i]);
+      }
+      std::string reason;
+      if (graduate(pruned, pruned_c2, pose, iterations, reason)) {
+        RobustResult candidate = certifyInliers(correspondences, c2, pose);
+        if (candidate.tls_cost < result.tls_cost) result = std::move(candidate);
+      }
+    }
+  }
+  result.gnc_iterations = iterations;
+  return finish(result);
 }
 
 }  // namespace certreg

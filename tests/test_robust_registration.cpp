@@ -11,6 +11,7 @@
 #include "certreg/robust_registration.hpp"
 #include "certreg/so3.hpp"
 #include "certreg/tools/synthetic.hpp"
+#include "pruning.hpp"
 #include "test_utils.hpp"
 
 namespace certreg {
@@ -93,6 +94,74 @@ TEST(RobustRegistration, PointsWithHalfAndFourFifthsOutliers) {
   }
 }
 
+TEST(RobustRegistration, PointsWithNineteenTwentiethsOutliersNeedTheCliqueSearch) {
+  std::mt19937_64 rng(107);
+  constexpr double kBound = 0.06;
+  RobustRegistration robust(boundOf(kBound));
+  RobustSettings gnc_only = boundOf(kBound);
+  gnc_only.prune_below_inlier_fraction = 0.0;
+  RobustRegistration plain_gnc(gnc_only);
+  int gnc_failures = 0;
+  for (int trial = 0; trial < 4; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const OutlierProblem data = withOutliers({400, 0, 0}, 0.95, rng);
+    expectRecovered(data, robust.solve(data.problem.correspondences), kBound);
+    const RobustResult alone = plain_gnc.solve(data.problem.correspondences);
+    gnc_failures +=
+        geodesicAngle(alone.R_target_source, data.problem.R_target_source) > kDegree ? 1 : 0;
+  }
+  EXPECT_GE(gnc_failures, 1);  // GNC alone does not always get there
+}
+
+// The clique of consistentPoints against brute force over every subset of a small graph: a
+// clique of the consistency graph, and none larger exists.
+TEST(Pruning, FindsAMaximumCliqueOfTheConsistencyGraph) {
+  std::mt19937_64 rng(108);
+  std::uniform_real_distribution<double> cube(-1.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<Correspondence> correspondences;
+    const Eigen::Matrix3d R = randomRotation(rng);
+    for (int i = 0; i < 14; ++i) {
+      const Eigen::Vector3d x(cube(rng), cube(rng), cube(rng));
+      const Eigen::Vector3d y =
+          i < 5 ? Eigen::Vector3d(R * x) : Eigen::Vector3d(cube(rng), cube(rng), cube(rng));
+      correspondences.push_back(Correspondence::pointToPoint(x, y));
+    }
+    correspondences.push_back(Correspondence::pointToPlane(
+        Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ()));
+    const std::vector<double> c2(correspondences.size(), 0.2 * 0.2);
+    const auto consistent = [&](std::size_t i, std::size_t j) {
+      const double source =
+          (correspondences[i].source_point - correspondences[j].source_point).norm();
+      const double target =
+          (correspondences[i].target_point - correspondences[j].target_point).norm();
+      return std::abs(source - target) <= 0.4;
+    };
+    std::size_t largest = 0;
+    for (unsigned subset = 1; subset < (1u << 14); ++subset) {
+      std::vector<std::size_t> members;
+      for (std::size_t i = 0; i < 14; ++i) {
+        if ((subset >> i) & 1u) members.push_back(i);
+      }
+      bool clique = true;
+      for (std::size_t a = 0; clique && a < members.size(); ++a) {
+        for (std::size_t b = a + 1; clique && b < members.size(); ++b) {
+          clique = consistent(members[a], members[b]);
+        }
+      }
+      if (clique) largest = std::max(largest, members.size());
+    }
+    const std::vector<std::size_t> found = consistentPoints(correspondences, c2, 0);
+    EXPECT_EQ(found.size(), largest) << "trial " << trial;
+    for (std::size_t a = 0; a < found.size(); ++a) {
+      EXPECT_LT(found[a], 14u);  // plain points only
+      for (std::size_t b = a + 1; b < found.size(); ++b) {
+        EXPECT_TRUE(consistent(found[a], found[b])) << found[a] << ", " << found[b];
+      }
+    }
+  }
+}
+
 TEST(RobustRegistration, MixedPrimitivesWithHalfOutliers) {
   std::mt19937_64 rng(102);
   constexpr double kBound = 0.06;
@@ -144,7 +213,8 @@ TEST(RobustRegistration, TooFewInliersAreDegenerateNeverCertified) {
 
 TEST(RobustRegistration, RejectsBadSettingsAndInput) {
   std::mt19937_64 rng(106);
-  const std::vector<Correspondence> valid = withOutliers({10, 0, 0}, 0.0, rng).problem.correspondences;
+  const std::vector<Correspondence> valid =
+      withOutliers({10, 0, 0}, 0.0, rng).problem.correspondences;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
   for (const double bound : {0.0, -1.0, nan, inf}) {
@@ -163,7 +233,8 @@ TEST(RobustRegistration, RejectsBadSettingsAndInput) {
             "noise bound 3 is not a positive finite number");
   RobustSettings flat = boundOf(0.1);
   flat.mu_factor = 1.0;
-  EXPECT_EQ(RobustRegistration(flat).solve(valid).reason, "mu_factor must be a finite number above 1");
+  EXPECT_EQ(RobustRegistration(flat).solve(valid).reason,
+            "mu_factor must be a finite number above 1");
   EXPECT_EQ(RobustRegistration(boundOf(0.1)).solve({}).reason, "no correspondences");
   std::vector<Correspondence> negative = valid;
   negative[4].weight = -1.0;

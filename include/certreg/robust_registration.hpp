@@ -35,6 +35,13 @@ struct RobustSettings {
   /// GNC stops when every weight is within this of 0 or 1 and no weight changed by more than it
   /// in the last iteration.
   double weight_tolerance = 1e-6;
+  /// When GNC on all correspondences keeps fewer than this fraction of the plain point-to-point
+  /// ones as inliers, also run GNC on the plain points of a maximum clique of their pairwise
+  /// distance consistency graph (Cliquer) with every other correspondence, and keep whichever
+  /// candidate's certified inlier fit has the lower TLS cost over all correspondences. Above it
+  /// GNC alone is reliable (20/20 up to 80% outliers) and the clique search in the dense graph
+  /// of few outliers is the slowest part; 0 never searches, above 1 always.
+  double prune_below_inlier_fraction = 0.5;
   /// The inner weighted solves and the final least-squares solve on the inliers.
   RegistrationSettings registration;
 };
@@ -51,8 +58,8 @@ struct RobustResult {
   /// (GNC's inliers, re-selected at the certified pose until the set is stable, at most
   /// kSelectionRounds times; when it is not stable by then, the set the pose was solved on).
   std::vector<std::size_t> inliers;
-  double tls_cost = kNotComputed;    ///< sum_i min(r_i^2, c_i^2) at the returned pose
-  int gnc_iterations = 0;            ///< weighted solves after the first least-squares one
+  double tls_cost = kNotComputed;  ///< sum_i min(r_i^2, c_i^2) at the returned pose
+  int gnc_iterations = 0;  ///< weighted solves after the least-squares starts, all candidates
   /// The certified least-squares solve on the inliers: cost, lower bound, gaps, certificate.
   RegistrationResult inlier_result;
   double solve_time_us = 0.0;
@@ -76,6 +83,17 @@ class RobustRegistration {
   const RobustSettings& settings() const { return settings_; }
 
  private:
+  struct Pose {
+    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  };
+  // GNC from the least-squares pose; false (with the reason) when that solve rejects the input.
+  bool graduate(const std::vector<Correspondence>& correspondences, const std::vector<double>& c2,
+                Pose& pose, int& iterations, std::string& reason);
+  // The certified least-squares solve on the inliers at `pose`, re-selected until stable.
+  RobustResult certifyInliers(const std::vector<Correspondence>& correspondences,
+                              const std::vector<double>& c2, Pose pose);
+
   RobustSettings settings_;
   Registration registration_;
 };
