@@ -161,6 +161,63 @@ TEST(Cli, GeneratedProblemRecordsTheTruePoseAndSolvesToIt) {
   EXPECT_LE(certreg::geodesicAngle(R, R_true), 1e-9);
 }
 
+// A generated problem with 60% outliers: solve --robust finds exactly the generator's inliers,
+// certified, at the true pose; plain solve does not get there.
+TEST(Cli, RobustSolveFindsTheGeneratedInliers) {
+  const std::string path = testing::TempDir() + "robust_problem.txt";
+  ASSERT_EQ(
+      runCli("generate --points 60 --planes 40 --sigma 0.01 --outliers 0.6 --seed 3 -o " + path)
+          .exit_code,
+      0);
+  std::ifstream file(path);
+  std::string line;
+  Eigen::Matrix3d R_true = Eigen::Matrix3d::Zero();
+  std::set<std::size_t> outliers;
+  while (std::getline(file, line) && line.rfind('#', 0) == 0) {
+    std::istringstream words(line.substr(line.find(':') + 1));
+    if (line.find("true R_target_source") != std::string::npos) {
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) words >> R_true(i, j);
+      }
+    }
+    if (line.find("# outliers") == 0) {
+      for (std::size_t i; words >> i;) outliers.insert(i);
+    }
+  }
+  ASSERT_EQ(outliers.size(), 60u);
+  const CliRun run = runCli("solve --robust --noise-bound 0.06 --json " + path);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json result = nlohmann::json::parse(run.out);
+  EXPECT_EQ(result["status"], "certified");
+  std::vector<std::size_t> expected;
+  for (std::size_t i = 0; i < 100; ++i) {
+    if (outliers.count(i) == 0) expected.push_back(i);
+  }
+  EXPECT_EQ(result["inliers"].get<std::vector<std::size_t>>(), expected);
+  EXPECT_GE(result["tls_cost"].get<double>(), result["cost"].get<double>());
+  EXPECT_EQ(result["noise_bound"].get<double>(), 0.06);
+  const auto rotationOf = [](const nlohmann::json& json) {
+    Eigen::Matrix3d R;
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) R(i, j) = json["rotation"][i][j].get<double>();
+    }
+    return R;
+  };
+  EXPECT_LE(certreg::geodesicAngle(rotationOf(result), R_true), 0.5 * M_PI / 180.0);
+  const CliRun plain = runCli("solve --json " + path);
+  EXPECT_GT(certreg::geodesicAngle(rotationOf(nlohmann::json::parse(plain.out)), R_true),
+            2.0 * M_PI / 180.0);
+}
+
+TEST(Cli, RobustSolveNeedsAPositiveFiniteNoiseBound) {
+  const std::string path = writeTemp("robust_options.txt", "point 0 0 0 1 1 1\n");
+  for (const std::string options : {"--robust", "--noise-bound 0.1", "--robust --noise-bound 0",
+                                    "--robust --noise-bound nan", "--robust --noise-bound -1"}) {
+    const CliRun run = runCli("solve " + options + " " + path);
+    EXPECT_EQ(run.exit_code, 2) << options << ": " << run.err;
+  }
+}
+
 TEST(Cli, UnreadableFileAndBadOptions) {
   CliRun run = runCli("solve /nonexistent/x.txt");
   EXPECT_EQ(run.exit_code, 2);

@@ -19,8 +19,7 @@ namespace {
 
 using test::kDegree;
 
-// A synthetic problem (radius 10, noise sigma 0.01 per axis) whose first `outliers` targets are
-// replaced by points uniform in the cube [-10, 10]^3.
+// A synthetic problem (radius 10, noise sigma 0.01 per axis) with outliers.
 struct OutlierProblem {
   SyntheticProblem problem;
   std::set<std::size_t> outliers;
@@ -30,14 +29,9 @@ OutlierProblem withOutliers(const PrimitiveMix& mix, double outlier_rate, std::m
   SyntheticSettings settings;
   settings.mix = mix;
   settings.sigma = 0.01;
+  settings.outlier_fraction = outlier_rate;
   OutlierProblem out{generateProblem(settings, rng), {}};
-  std::uniform_real_distribution<double> cube(-10.0, 10.0);
-  const auto count = out.problem.correspondences.size();
-  const auto outliers = static_cast<std::size_t>(outlier_rate * static_cast<double>(count));
-  for (std::size_t i = 0; i < outliers; ++i) {
-    out.problem.correspondences[i].target_point = Eigen::Vector3d(cube(rng), cube(rng), cube(rng));
-    out.outliers.insert(i);
-  }
+  out.outliers.insert(out.problem.outliers.begin(), out.problem.outliers.end());
   return out;
 }
 

@@ -1,3 +1,4 @@
+#include <cstddef>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -19,6 +20,7 @@ struct GenerateOptions {
   int planes = -1;
   int m_hat = 10;
   double sigma = 0.1;
+  double outliers = 0.0;
   std::uint64_t seed = 1;
   std::string output;
 };
@@ -27,6 +29,7 @@ int runGenerate(const GenerateOptions& options) {
   std::mt19937_64 rng(options.seed);
   SyntheticSettings settings;
   settings.sigma = options.sigma;
+  settings.outlier_fraction = options.outliers;
   if (options.points >= 0 || options.lines >= 0 || options.planes >= 0) {
     settings.mix = {std::max(options.points, 0), std::max(options.lines, 0),
                     std::max(options.planes, 0)};
@@ -53,6 +56,11 @@ int runGenerate(const GenerateOptions& options) {
   }
   out << "\n# true t_target_source: " << problem.t_target_source.x() << ' '
       << problem.t_target_source.y() << ' ' << problem.t_target_source.z() << "\n";
+  if (!problem.outliers.empty()) {
+    out << "# outliers (0-based):";
+    for (const std::size_t i : problem.outliers) out << ' ' << i;
+    out << "\n";
+  }
   writeCorrespondences(out, problem.correspondences);
   return 0;
 }
@@ -73,6 +81,10 @@ Command addGenerateCommand(CLI::App& app) {
       ->check(positiveFinite());
   command->add_option("--sigma", options->sigma, "Gaussian noise on the measured points")
       ->check(nonNegativeFinite());
+  command
+      ->add_option("--outliers", options->outliers,
+                   "Fraction of correspondences whose target is replaced by a random point")
+      ->check(finiteRange(0.0, 1.0));
   command->add_option("--seed", options->seed, "Random seed");
   command->add_option("-o,--output", options->output, "Output file (default: stdout)");
   return {command, [options] { return runGenerate(*options); }};

@@ -1,3 +1,4 @@
+#include <cstddef>
 #include <iomanip>
 #include <iostream>
 #include <map>
@@ -8,8 +9,10 @@
 
 #include "certificate_json.hpp"
 #include "certreg/registration.hpp"
+#include "certreg/robust_registration.hpp"
 #include "certreg/tools/correspondence_file.hpp"
 #include "commands.hpp"
+#include "validators.hpp"
 
 namespace certreg::app {
 
@@ -19,7 +22,22 @@ struct SolveOptions {
   std::vector<std::string> files;
   RelaxationType relaxation = RelaxationType::kStrengthened;
   bool json = false;
+  bool robust = false;
+  double noise_bound = 0.0;  // with robust
 };
+
+// The robust result in the shape of a plain one: its pose and status, with the certificate of
+// the least-squares solve on its inliers.
+RegistrationResult asRegistrationResult(const RobustResult& robust) {
+  RegistrationResult result = robust.inlier_result;
+  result.status = robust.status;
+  result.R_target_source = robust.R_target_source;
+  result.t_target_source = robust.t_target_source;
+  result.solve_time_us = robust.solve_time_us;
+  result.offending_index = robust.offending_index;
+  result.reason = robust.reason;
+  return result;
+}
 
 nlohmann::json toJson(const std::string& file, const RegistrationResult& result) {
   nlohmann::json out = certificateJson(result);
@@ -27,7 +45,8 @@ nlohmann::json toJson(const std::string& file, const RegistrationResult& result)
   return out;
 }
 
-void printSummary(const std::string& file, const RegistrationResult& result) {
+void printSummary(const std::string& file, const RegistrationResult& result,
+                  const RobustResult* robust, std::size_t count) {
   std::cout << file << ": " << toString(result.status);
   if (!result.reason.empty()) std::cout << " (" << result.reason << ")";
   std::cout << "\n";
@@ -45,6 +64,11 @@ void printSummary(const std::string& file, const RegistrationResult& result) {
             << "  m_hat " << result.effective_count << ", relaxation "
             << toString(result.relaxation) << ", " << result.iterations << " iterations, "
             << std::setprecision(4) << result.solve_time_us << " us\n";
+  if (robust != nullptr) {
+    std::cout << "  inliers " << robust->inliers.size() << " of " << count << ", TLS cost "
+              << std::setprecision(10) << robust->tls_cost << ", " << robust->gnc_iterations
+              << " GNC iterations\n";
+  }
   std::cout.precision(precision);
 }
 
@@ -52,16 +76,26 @@ int runSolve(const SolveOptions& options) {
   RegistrationSettings settings;
   settings.relaxation = options.relaxation;
   Registration registration(settings);
+  RobustSettings robust_settings;
+  robust_settings.noise_bound = options.noise_bound;
+  robust_settings.registration = settings;
+  RobustRegistration robust_registration(robust_settings);
   int exit_code = 0;
   for (const std::string& path : options.files) {
     const CorrespondenceFile file = readCorrespondenceFile(path);
     RegistrationResult result;
     result.relaxation = settings.relaxation;
+    RobustResult robust;
     std::string error;
     if (!file.ok()) {
       error = describeError(path, file);
     } else {
-      result = registration.solve(file.correspondences);
+      if (options.robust) {
+        robust = robust_registration.solve(file.correspondences);
+        result = asRegistrationResult(robust);
+      } else {
+        result = registration.solve(file.correspondences);
+      }
       if (result.status == RegistrationStatus::kInvalidInput) {
         error = path +
                 (result.offending_index
@@ -78,10 +112,16 @@ int runSolve(const SolveOptions& options) {
     }
     if (options.json) {
       nlohmann::json out = toJson(path, result);
+      if (options.robust && error.empty()) {
+        out["inliers"] = robust.inliers;
+        out["tls_cost"] = robust.tls_cost;
+        out["gnc_iterations"] = robust.gnc_iterations;
+        out["noise_bound"] = options.noise_bound;
+      }
       if (!error.empty()) out["error"] = error;
       std::cout << jsonLine(out) << "\n";
     } else if (error.empty()) {
-      printSummary(path, result);
+      printSummary(path, result, options.robust ? &robust : nullptr, file.correspondences.size());
     }
   }
   return exit_code;
@@ -101,6 +141,15 @@ Command addSolveCommand(CLI::App& app) {
       ->type_name("strengthened|olsson")
       ->default_str("strengthened");
   command->add_flag("--json", options->json, "One JSON object per file, one per line");
+  CLI::Option* robust = command->add_flag(
+      "--robust", options->robust,
+      "Outliers: GNC-TLS, then the certified least squares on the inliers (needs --noise-bound)");
+  command
+      ->add_option("--noise-bound", options->noise_bound,
+                   "Largest residual of an inlier, in the data's units (with --robust)")
+      ->check(positiveFinite())
+      ->needs(robust);
+  robust->needs(command->get_option("--noise-bound"));
   return {command, [options] { return runSolve(*options); }};
 }
 

@@ -1,6 +1,10 @@
 #include "certreg/tools/synthetic.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <numeric>
 
 namespace certreg {
 
@@ -77,6 +81,20 @@ SyntheticProblem generateProblem(const SyntheticSettings& settings, std::mt19937
     const Eigen::Vector3d v = n.cross(u);
     problem.correspondences.push_back(
         Correspondence::pointToPlane(measured(y + offset(rng) * u + offset(rng) * v), y, n));
+  }
+  const auto count = problem.correspondences.size();
+  const auto outliers = static_cast<std::size_t>(
+      std::llround(settings.outlier_fraction * static_cast<double>(count)));
+  if (outliers > 0) {  // no draws otherwise: the problems of a seed stay as they are
+    std::vector<std::size_t> order(count);
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::shuffle(order.begin(), order.end(), rng);
+    problem.outliers.assign(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(outliers));
+    std::sort(problem.outliers.begin(), problem.outliers.end());
+    for (const std::size_t i : problem.outliers) {
+      problem.correspondences[i].target_point =
+          Eigen::Vector3d(offset(rng), offset(rng), offset(rng));
+    }
   }
   return problem;
 }

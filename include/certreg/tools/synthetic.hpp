@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <cstdint>
 #include <random>
 #include <vector>
@@ -29,12 +30,16 @@ struct SyntheticSettings {
   double sigma = 0.0;
   double radius = 10.0;
   double translation_range = 10.0;  ///< |t| components uniform in [-range, range]
+  /// This fraction of the correspondences (rounded), drawn at random, get a target point uniform
+  /// in the cube [-radius, radius]^3 instead: outliers.
+  double outlier_fraction = 0.0;
 };
 
 struct SyntheticProblem {
   std::vector<Correspondence> correspondences;
   Eigen::Matrix3d R_target_source = Eigen::Matrix3d::Identity();
   Eigen::Vector3d t_target_source = Eigen::Vector3d::Zero();
+  std::vector<std::size_t> outliers;  ///< indices of the outliers, ascending
 };
 
 SyntheticProblem generateProblem(const SyntheticSettings& settings, std::mt19937_64& rng);
