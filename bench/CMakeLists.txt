@@ -23,6 +23,22 @@ else()
   message(STATUS "certreg_bench: SDPA not found, its benchmark is skipped")
 endif()
 
+# Robust registration on the bunny outlier benchmark; TEASER++ is its peer when found
+# (find_package(teaserpp), e.g. -Dteaserpp_DIR=.../lib/cmake/teaserpp; built outside the project).
+add_executable(certreg_robust_bench robust_bench.cpp)
+target_link_libraries(certreg_robust_bench PRIVATE certreg::tools benchmark::benchmark
+  certreg_warnings)
+target_compile_definitions(certreg_robust_bench PRIVATE
+  CERTREG_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+find_package(teaserpp QUIET)
+if(teaserpp_FOUND)
+  message(STATUS "certreg_robust_bench: TEASER++ found, comparing against it")
+  target_link_libraries(certreg_robust_bench PRIVATE teaserpp::teaser_registration)
+  target_compile_definitions(certreg_robust_bench PRIVATE CERTREG_HAVE_TEASER)
+else()
+  message(STATUS "certreg_robust_bench: TEASER++ not found, its benchmark is skipped")
+endif()
+
 # The PCL peers: one registration step and whole ICP runs against PCL's own estimators.
 if(CERTREG_BUILD_PCL)
   find_package(PCL 1.10 REQUIRED COMPONENTS features)
