@@ -16,7 +16,13 @@ endif()
 include(GNUInstallDirs)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
-find_package(Cliquer REQUIRED)
+# Cliquer (GPL-2+) finds the robust solver's maximum cliques; without it that pruning is off and
+# the core's dependencies are Eigen's alone (BSD-compatible).
+option(CERTREG_WITH_CLIQUER "Maximum-clique pruning in RobustRegistration (links Cliquer, GPL-2+)"
+  ON)
+if(CERTREG_WITH_CLIQUER)
+  find_package(Cliquer REQUIRED)
+endif()
 
 # Warnings for our own targets only.
 add_library(certreg_warnings INTERFACE)
@@ -48,7 +54,6 @@ add_library(certreg
   src/registration.cpp
   src/robust_registration.cpp
   src/pruning.cpp
-  src/maximum_clique.c
   src/certificate.cpp
   src/dual_bound.cpp
   src/recovery.cpp
@@ -62,8 +67,12 @@ target_include_directories(certreg PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # The internal headers (src/sdp/ and the stages'), for the library's own sources only.
 target_include_directories(certreg PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(certreg PUBLIC Eigen3::Eigen PRIVATE Cliquer::Cliquer
-  $<BUILD_INTERFACE:certreg_warnings>)
+target_link_libraries(certreg PUBLIC Eigen3::Eigen PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
+if(CERTREG_WITH_CLIQUER)
+  target_sources(certreg PRIVATE src/maximum_clique.c)
+  target_link_libraries(certreg PRIVATE Cliquer::Cliquer)
+  target_compile_definitions(certreg PRIVATE CERTREG_HAVE_CLIQUER)
+endif()
 set_target_properties(certreg PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME certreg)
 
 # The tools around the solver: correspondence files, the synthetic generator, scenes and the

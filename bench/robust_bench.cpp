@@ -82,7 +82,8 @@ Mesh readBunny() {
   }
   const double scale = 1.0 / (high - low).maxCoeff();
   for (Eigen::Vector3d& v : mesh.vertices) v = (v - 0.5 * (low + high)) * scale;
-  for (Eigen::Vector3d& n : mesh.normals) n = n.norm() > 0.0 ? n.normalized() : Eigen::Vector3d::UnitZ();
+  for (Eigen::Vector3d& n : mesh.normals)
+    n = n.norm() > 0.0 ? n.normalized() : Eigen::Vector3d::UnitZ();
   return mesh;
 }
 
@@ -108,8 +109,8 @@ std::vector<Problem> problems(int outlier_percent, PrimitiveType type) {
     const int outliers = kPoints * outlier_percent / 100;
     for (int i = 0; i < kPoints; ++i) {
       const Eigen::Vector3d& x = mesh.vertices[order[static_cast<std::size_t>(i)]];
-      Eigen::Vector3d y = problem.R_target_source * x + t +
-                          Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+      Eigen::Vector3d y =
+          problem.R_target_source * x + t + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
       if (i < outliers) y = Eigen::Vector3d(cube(rng), cube(rng), cube(rng));
       const Eigen::Vector3d n =
           problem.R_target_source * mesh.normals[order[static_cast<std::size_t>(i)]];

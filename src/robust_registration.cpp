@@ -63,6 +63,8 @@ void squaredResiduals(const std::vector<Correspondence>& correspondences, const 
 
 }  // namespace
 
+bool RobustRegistration::hasCliqueSearch() { return haveCliqueSearch(); }
+
 RobustRegistration::RobustRegistration(RobustSettings settings)
     : settings_(std::move(settings)), registration_(settings_.registration) {}
 
@@ -197,7 +199,7 @@ RobustResult RobustRegistration::solve(const std::vector<Correspondence>& corres
   for (const std::size_t i : result.inliers) inlier_points += isPlainPoint(correspondences[i]);
   if (static_cast<double>(inlier_points) <
       settings_.prune_below_inlier_fraction * static_cast<double>(points)) {
-    const std::vector<std::size_t> clique = consistentPoints(correspondences, c2, 0);
+    const std::vector<std::size_t> clique = consistentPoints(correspondences, c2);
     if (!clique.empty()) {
       std::vector<char> kept(count, 1);
       for (std::size_t i = 0; i < count; ++i) kept[i] = isPlainPoint(correspondences[i]) ? 0 : 1;

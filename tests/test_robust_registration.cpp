@@ -89,6 +89,7 @@ TEST(RobustRegistration, PointsWithHalfAndFourFifthsOutliers) {
 }
 
 TEST(RobustRegistration, PointsWithNineteenTwentiethsOutliersNeedTheCliqueSearch) {
+  if (!RobustRegistration::hasCliqueSearch()) GTEST_SKIP() << "built without Cliquer";
   std::mt19937_64 rng(107);
   constexpr double kBound = 0.06;
   RobustRegistration robust(boundOf(kBound));
@@ -110,6 +111,7 @@ TEST(RobustRegistration, PointsWithNineteenTwentiethsOutliersNeedTheCliqueSearch
 // The clique of consistentPoints against brute force over every subset of a small graph: a
 // clique of the consistency graph, and none larger exists.
 TEST(Pruning, FindsAMaximumCliqueOfTheConsistencyGraph) {
+  if (!RobustRegistration::hasCliqueSearch()) GTEST_SKIP() << "built without Cliquer";
   std::mt19937_64 rng(108);
   std::uniform_real_distribution<double> cube(-1.0, 1.0);
   for (int trial = 0; trial < 20; ++trial) {
@@ -145,7 +147,7 @@ TEST(Pruning, FindsAMaximumCliqueOfTheConsistencyGraph) {
       }
       if (clique) largest = std::max(largest, members.size());
     }
-    const std::vector<std::size_t> found = consistentPoints(correspondences, c2, 0);
+    const std::vector<std::size_t> found = consistentPoints(correspondences, c2);
     EXPECT_EQ(found.size(), largest) << "trial " << trial;
     for (std::size_t a = 0; a < found.size(); ++a) {
       EXPECT_LT(found[a], 14u);  // plain points only

@@ -80,6 +80,11 @@ class RobustRegistration {
 
   RobustResult solve(const std::vector<Correspondence>& correspondences);
 
+  /// Whether the library was built with Cliquer (CMake option CERTREG_WITH_CLIQUER, on by
+  /// default; Cliquer is GPL-2+): without it there is no clique search
+  /// (prune_below_inlier_fraction has no effect).
+  static bool hasCliqueSearch();
+
   const RobustSettings& settings() const { return settings_; }
 
  private:
