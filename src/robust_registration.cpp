@@ -39,6 +39,12 @@ std::string settingsError(const RobustSettings& settings, std::size_t count) {
     return "mu_factor must be a finite number above 1";
   }
   if (settings.max_iterations < 0) return "max_iterations must not be negative";
+  if (!(settings.clique_search_seconds >= 0.0)) {
+    return "clique_search_seconds must not be negative";
+  }
+  if (!(settings.max_graph_density >= 0.0 && settings.max_graph_density <= 1.0)) {
+    return "max_graph_density must be in [0, 1]";
+  }
   if (!(settings.weight_tolerance >= 0.0 && settings.weight_tolerance < 0.5)) {
     return "weight_tolerance must be in [0, 0.5)";
   }
@@ -186,9 +192,9 @@ RobustResult RobustRegistration::solve(const std::vector<Correspondence>& corres
     c2[i] = c * c;
   }
 
-  // Candidate poses: GNC on every correspondence, and GNC on the maximum clique of consistent
-  // points with the other kinds; the candidate whose certified inlier fit has the lowest TLS
-  // cost over every correspondence (the global consensus) is the answer.
+  // Candidate poses: GNC on every correspondence, and GNC on the best-consensus clique of
+  // consistent points with the other kinds; the candidate whose certified inlier fit has the lowest
+  // TLS cost over every correspondence (the global consensus) is the answer.
   int iterations = 0;
   Pose pose;
   if (!graduate(correspondences, c2, pose, iterations, result.reason)) return finish(result);
@@ -199,7 +205,8 @@ RobustResult RobustRegistration::solve(const std::vector<Correspondence>& corres
   for (const std::size_t i : result.inliers) inlier_points += isPlainPoint(correspondences[i]);
   if (static_cast<double>(inlier_points) <
       settings_.prune_below_inlier_fraction * static_cast<double>(points)) {
-    const std::vector<std::size_t> clique = consistentPoints(correspondences, c2);
+    const std::vector<std::size_t> clique = consensusPoints(
+        correspondences, c2, {settings_.clique_search_seconds, settings_.max_graph_density});
     if (!clique.empty()) {
       std::vector<char> kept(count, 1);
       for (std::size_t i = 0; i < count; ++i) kept[i] = isPlainPoint(correspondences[i]) ? 0 : 1;

@@ -211,9 +211,9 @@ TEST(Cli, RobustSolveFindsTheGeneratedInliers) {
 
 TEST(Cli, RobustSolveNeedsAPositiveFiniteNoiseBound) {
   const std::string path = writeTemp("robust_options.txt", "point 0 0 0 1 1 1\n");
-  for (const std::string options : {"--robust", "--noise-bound 0.1", "--robust --noise-bound 0",
-                                    "--robust --noise-bound nan", "--robust --noise-bound -1"}) {
-    const CliRun run = runCli("solve " + options + " " + path);
+  for (const char* options : {"--robust", "--noise-bound 0.1", "--robust --noise-bound 0",
+                              "--robust --noise-bound nan", "--robust --noise-bound -1"}) {
+    const CliRun run = runCli(std::string("solve ") + options + " " + path);
     EXPECT_EQ(run.exit_code, 2) << options << ": " << run.err;
   }
 }

@@ -158,6 +158,70 @@ TEST(Pruning, FindsAMaximumCliqueOfTheConsistencyGraph) {
   }
 }
 
+// Eight rigid correspondences, twelve of a mirror image (x -> -x, then the same motion) whose
+// pairwise distances agree exactly, so that they and not the rigid ones form the maximum clique,
+// and forty random ones. The first index of each kind: 0 rigid, 8 mirrored, 20 random.
+struct MirrorProblem {
+  std::vector<Correspondence> correspondences;
+  Eigen::Matrix3d R_target_source;
+};
+
+MirrorProblem mirrorProblem(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> cube(-1.0, 1.0);
+  std::uniform_real_distribution<double> away(0.3, 1.0);
+  MirrorProblem problem{{}, randomRotation(rng)};
+  const Eigen::Vector3d t(cube(rng), cube(rng), cube(rng));
+  const Eigen::Matrix3d mirror = Eigen::Vector3d(-1.0, 1.0, 1.0).asDiagonal();
+  for (int i = 0; i < 60; ++i) {
+    Eigen::Vector3d x(cube(rng), cube(rng), cube(rng));
+    Eigen::Vector3d y = problem.R_target_source * x + t;
+    if (i >= 8 && i < 20) {
+      x.x() = std::copysign(away(rng), x.x());  // far from the mirror plane
+      y = problem.R_target_source * (mirror * x) + t;
+    } else if (i >= 20) {
+      y = Eigen::Vector3d(cube(rng), cube(rng), cube(rng));
+    }
+    problem.correspondences.push_back(Correspondence::pointToPoint(x, y));
+  }
+  return problem;
+}
+
+// The maximum clique is the mirror image; the consensus of rigid fits finds the rigid eight.
+TEST(Pruning, ConsensusOfRigidFitsBeatsALargerMirroredClique) {
+  if (!RobustRegistration::hasCliqueSearch()) GTEST_SKIP() << "built without Cliquer";
+  std::mt19937_64 rng(109);
+  const std::vector<std::size_t> rigid = {0, 1, 2, 3, 4, 5, 6, 7};
+  for (int trial = 0; trial < 10; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const MirrorProblem problem = mirrorProblem(rng);
+    const std::vector<double> c2(problem.correspondences.size(), 0.02 * 0.02);
+    const std::vector<std::size_t> largest = consistentPoints(problem.correspondences, c2);
+    std::size_t mirrored = 0;
+    for (const std::size_t i : largest) mirrored += (i >= 8 && i < 20) ? 1 : 0;
+    EXPECT_GE(largest.size(), 12u);
+    EXPECT_EQ(mirrored, 12u);
+    const double forever = std::numeric_limits<double>::infinity();
+    EXPECT_EQ(consensusPoints(problem.correspondences, c2, {forever, 1.0}), rigid);
+    // The limits stop the search.
+    EXPECT_TRUE(consensusPoints(problem.correspondences, c2, {0.0, 1.0}).empty());
+    EXPECT_TRUE(consensusPoints(problem.correspondences, c2, {forever, 0.0}).empty());
+  }
+}
+
+TEST(RobustRegistration, FindsTheRigidFewBesideALargerMirroredClique) {
+  if (!RobustRegistration::hasCliqueSearch()) GTEST_SKIP() << "built without Cliquer";
+  std::mt19937_64 rng(110);
+  RobustRegistration robust(boundOf(0.02));
+  for (int trial = 0; trial < 5; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const MirrorProblem problem = mirrorProblem(rng);
+    const RobustResult result = robust.solve(problem.correspondences);
+    ASSERT_EQ(result.status, RegistrationStatus::kCertified) << result.reason;
+    EXPECT_LE(geodesicAngle(result.R_target_source, problem.R_target_source), 1e-6);
+    EXPECT_EQ(result.inliers, (std::vector<std::size_t>{0, 1, 2, 3, 4, 5, 6, 7}));
+  }
+}
+
 TEST(RobustRegistration, MixedPrimitivesWithHalfOutliers) {
   std::mt19937_64 rng(102);
   constexpr double kBound = 0.06;
@@ -231,6 +295,14 @@ TEST(RobustRegistration, RejectsBadSettingsAndInput) {
   flat.mu_factor = 1.0;
   EXPECT_EQ(RobustRegistration(flat).solve(valid).reason,
             "mu_factor must be a finite number above 1");
+  RobustSettings no_time = boundOf(0.1);
+  no_time.clique_search_seconds = nan;
+  EXPECT_EQ(RobustRegistration(no_time).solve(valid).reason,
+            "clique_search_seconds must not be negative");
+  RobustSettings too_dense = boundOf(0.1);
+  too_dense.max_graph_density = 1.5;
+  EXPECT_EQ(RobustRegistration(too_dense).solve(valid).reason,
+            "max_graph_density must be in [0, 1]");
   EXPECT_EQ(RobustRegistration(boundOf(0.1)).solve({}).reason, "no correspondences");
   std::vector<Correspondence> negative = valid;
   negative[4].weight = -1.0;

@@ -36,12 +36,25 @@ struct RobustSettings {
   /// in the last iteration.
   double weight_tolerance = 1e-6;
   /// When GNC on all correspondences keeps fewer than this fraction of the plain point-to-point
-  /// ones as inliers, also run GNC on the plain points of a maximum clique of their pairwise
-  /// distance consistency graph (Cliquer) with every other correspondence, and keep whichever
-  /// candidate's certified inlier fit has the lower TLS cost over all correspondences. Above it
-  /// GNC alone is reliable (20/20 up to 80% outliers) and the clique search in the dense graph
-  /// of few outliers is the slowest part; 0 never searches, above 1 always.
+  /// ones as inliers, also run GNC on the plain points that agree with the best rigid fit to a
+  /// clique of their pairwise distance consistency graph (Cliquer), with every other
+  /// correspondence, and keep whichever candidate's certified inlier fit has the lower TLS cost
+  /// over all correspondences. Above it GNC alone is reliable (20/20 up to 80% outliers) and the
+  /// clique search in the dense graph of few outliers is the slowest part; 0 never searches,
+  /// above 1 always.
   double prune_below_inlier_fraction = 0.5;
+  /// The clique search scores the maximum clique by the consensus of its rigid fit, and, when
+  /// that consensus holds less than 0.9 of the clique (outliers agreeing by chance, as at 99%
+  /// outliers), a maximum clique through each vertex (src/pruning.hpp).
+  /// The clique search is skipped when more than this fraction of the point pairs are consistent:
+  /// the pairs then prune little (ICP's neighbours on overlapping scans), and Cliquer's exact
+  /// search in such dense graphs can take exponential time (minutes at 400 points and 0.6). The
+  /// bunny benchmark's graphs have 0.21 to 0.25.
+  double max_graph_density = 0.5;
+  /// The clique search's time limit, approximate (Cliquer looks at the clock after each vertex
+  /// of its outer loop): when the maximum clique is not found in time there is no clique
+  /// candidate; when the search through each vertex runs out of time, the best clique so far.
+  double clique_search_seconds = 2.0;
   /// The inner weighted solves and the final least-squares solve on the inliers.
   RegistrationSettings registration;
 };
