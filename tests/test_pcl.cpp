@@ -1,7 +1,9 @@
 #include <gtest/gtest.h>
+#include <pcl/common/common.h>
 #include <pcl/features/normal_3d.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
+#include <pcl/registration/correspondence_rejection_distance.h>
 #include <pcl/registration/icp.h>
 #include <pcl/registration/transformation_estimation_point_to_plane_lls.h>
 #include <pcl/registration/transformation_estimation_svd.h>
@@ -9,6 +11,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <thread>
 
@@ -247,6 +250,73 @@ TEST(PclIcp, WithNormalsConvergesOnTheBunny) {
   EXPECT_NE(last.status, RegistrationStatus::kInvalidInput) << last.message();
 }
 
+// ICP from bun0, with a quarter of its points repeated 0.25 m aside (scan parts the target does
+// not overlap), to bun4, with every nearest neighbour as a correspondence (no distance limit).
+// Least squares is pulled far off by the unmatched part; with PCL's distance rejector (0.05) it
+// reaches the pose of ICP on the clean pair (PCL's test); the robust estimator (noise bound 0.05)
+// reaches the same pose with no rejector.
+TEST(PclIcp, RobustEstimatorNeedsNoRejectorOnPartiallyOverlappingScans) {
+  auto bun0 = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  auto bun4 = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  if (!loadShared("bun0.pcd", *bun0) || !loadShared("bun4.pcd", *bun4)) {
+    GTEST_SKIP() << "shared data not found at " << sharedDataPath("");
+  }
+  using Estimator = TransformationEstimationCertified<pcl::PointXYZ, pcl::PointXYZ>;
+  const auto run = [&](const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
+                       const std::shared_ptr<Estimator>& estimator, double rejector_distance) {
+    pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
+    icp.setInputSource(source);
+    icp.setInputTarget(bun4);
+    icp.setMaximumIterations(100);
+    icp.setTransformationEpsilon(1e-10);
+    icp.setTransformationEstimation(estimator);
+    if (rejector_distance > 0.0) {
+      auto rejector = std::make_shared<pcl::registration::CorrespondenceRejectorDistance>();
+      rejector->setMaximumDistance(static_cast<float>(rejector_distance));
+      icp.addCorrespondenceRejector(rejector);
+    }
+    pcl::PointCloud<pcl::PointXYZ> aligned;
+    icp.align(aligned);
+    EXPECT_TRUE(icp.hasConverged());
+    return Eigen::Matrix4d(icp.getFinalTransformation().cast<double>());
+  };
+  const auto degrees = [](const Eigen::Matrix4d& a, const Eigen::Matrix4d& b) {
+    return geodesicAngle(a.topLeftCorner<3, 3>(), b.topLeftCorner<3, 3>()) / kDegree;
+  };
+  const auto metres = [](const Eigen::Matrix4d& a, const Eigen::Matrix4d& b) {
+    return (a.topRightCorner<3, 1>() - b.topRightCorner<3, 1>()).norm();
+  };
+  const Eigen::Matrix4d clean = run(bun0, std::make_shared<Estimator>(), 0.05);
+  EXPECT_NEAR(clean(0, 0), 0.8806, 2e-3);  // PCL's own test value for this pair
+  auto partial = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>(*bun0);
+  for (std::size_t i = 0; i < bun0->size(); i += 4) {
+    pcl::PointXYZ aside = (*bun0)[i];
+    aside.x += 0.25f;
+    partial->push_back(aside);
+  }
+  const Eigen::Matrix4d least_squares = run(partial, std::make_shared<Estimator>(), 0.0);
+  const Eigen::Matrix4d rejected = run(partial, std::make_shared<Estimator>(), 0.05);
+  const auto robust = std::make_shared<Estimator>();
+  robust->setNoiseBound(0.05);
+  int certified_steps = 0;
+  int steps = 0;
+  robust->setCertificateCallback([&](const RegistrationResult& certificate) {
+    ++steps;
+    certified_steps += certificate.certified() ? 1 : 0;
+  });
+  const Eigen::Matrix4d robust_pose = run(partial, robust, 0.0);
+  EXPECT_GT(degrees(least_squares, clean), 10.0);
+  EXPECT_LE(degrees(rejected, clean), 1e-3);
+  EXPECT_LE(degrees(robust_pose, rejected), 1e-3);
+  EXPECT_LE(metres(robust_pose, rejected), 1e-5);
+  EXPECT_EQ(certified_steps, steps);
+  // The last step's inliers: the scan's own points, not the ones set aside.
+  const RobustResult last = robust->lastRobustResult();
+  ASSERT_FALSE(last.inliers.empty());
+  EXPECT_LT(last.inliers.back(), bun0->size());
+  EXPECT_GT(last.inliers.size(), bun0->size() * 9 / 10);
+}
+
 using XyzEstimator = TransformationEstimationCertified<pcl::PointXYZ, pcl::PointXYZ, double>;
 
 pcl::PointCloud<pcl::PointXYZ> randomCloud(std::size_t n, unsigned seed) {
@@ -335,6 +405,49 @@ TEST(PclEstimator, DegenerateInputStillSetsAPoseAndSaysWhy) {
       (T.topLeftCorner<3, 3>().transpose() * T.topLeftCorner<3, 3>() - Eigen::Matrix3d::Identity())
           .norm(),
       1e-12);
+}
+
+// Robust mode on 40 correspondences of which 12 are wrong and one has a NaN point: the pose of
+// the 27 right ones, their indices among the correspondences, the NaN one skipped; bad bounds are
+// errors that give the identity; clearRobust is least squares again.
+TEST(PclEstimator, RobustModeFindsTheInliersAmongTheCorrespondences) {
+  const pcl::PointCloud<pcl::PointXYZ> source = randomCloud(40, 5);
+  pcl::PointCloud<pcl::PointXYZ> target = transformed(source, pclTestPose());
+  const pcl::PointCloud<pcl::PointXYZ> wrong = randomCloud(40, 6);
+  std::vector<std::size_t> right;
+  pcl::Correspondences correspondences;
+  for (int k = 0; k < 40; ++k) {
+    const int i = 39 - k;  // not in the clouds' order
+    correspondences.emplace_back(i, i, 0.0f);
+    if (k % 3 == 1) {
+      target[i].getVector3fMap() = 3.0f * wrong[i].getVector3fMap();
+    } else if (k != 4) {
+      right.push_back(static_cast<std::size_t>(k));
+    }
+  }
+  target[35].x = std::numeric_limits<float>::quiet_NaN();  // correspondence k = 4
+  XyzEstimator estimator;
+  estimator.setNoiseBound(1e-4);
+  Eigen::Matrix4d T;
+  estimator.estimateRigidTransformation(source, target, correspondences, T);
+  const Eigen::Isometry3d truth = pclTestPose();
+  EXPECT_LE(geodesicAngle(T.topLeftCorner<3, 3>(), truth.linear()), 1e-5);
+  EXPECT_LE((T.topRightCorner<3, 1>() - truth.translation()).norm(), 1e-5);
+  EXPECT_TRUE(estimator.lastCertificate().certified()) << estimator.lastCertificate().message();
+  EXPECT_EQ(estimator.lastRobustResult().inliers, right);
+  EXPECT_EQ(estimator.lastSkippedCount(), 1u);
+  Eigen::Matrix4d plain;
+  estimator.clearRobust();
+  estimator.estimateRigidTransformation(source, target, correspondences, plain);
+  EXPECT_GT(geodesicAngle(plain.topLeftCorner<3, 3>(), truth.linear()), 1e-2);
+  for (const double bound : {-1.0, std::numeric_limits<double>::infinity()}) {
+    estimator.setNoiseBound(bound);
+    estimator.estimateRigidTransformation(source, target, correspondences, T);
+    EXPECT_EQ(T, Eigen::Matrix4d::Identity());
+    EXPECT_EQ(estimator.lastCertificate().status, RegistrationStatus::kInvalidInput);
+    EXPECT_EQ(estimator.lastCertificate().reason,
+              "the noise bound must be a positive finite number");
+  }
 }
 
 TEST(PclEstimator, CorrespondenceWeightIsReadOnlyAfterOptIn) {

@@ -7,11 +7,13 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "certreg/pcl/primitives.hpp"
 #include "certreg/registration.hpp"
+#include "certreg/robust_registration.hpp"
 
 namespace certreg {
 
@@ -45,6 +47,12 @@ struct MixedWeights {
 /// input (no usable correspondence, m_hat < 7, misaligned weights or primitives, indices out of
 /// range) gives the identity; degenerate input gives the best valid pose the solver found. The
 /// output matrix is always set, and lastCertificate() says why.
+///
+/// Robust mode (setNoiseBound or setRobustSettings): each estimate runs GNC-TLS over the
+/// correspondences (certreg::RobustRegistration) and returns the certified least-squares pose of
+/// the inliers it finds, so that an ICP loop on partially overlapping scans needs no
+/// correspondence rejector; lastCertificate() is then the inliers' certificate and
+/// lastRobustResult() holds the inliers.
 ///
 /// Thread safety: the PCL interface is const, but an instance keeps the solver workspace and the
 /// last certificate; calls on one instance are serialised by a mutex (safe, not parallel). Use
@@ -104,11 +112,24 @@ class TransformationEstimationCertified
   /// that field (a union with `distance`) holds the squared nearest-neighbour distance.
   void setUseCorrespondenceWeights(bool use) { use_correspondence_weights_ = use; }
 
+  /// Robust mode with noise bound c (> 0, finite; in the clouds' units): a correspondence is an
+  /// inlier when its distance is at most c. 0 (the default) is plain least squares.
+  void setNoiseBound(double c);
+  /// Robust mode with every GNC setting (noise_bound or noise_bounds must be set; noise_bounds
+  /// aligned with the correspondences of the following calls).
+  void setRobustSettings(const RobustSettings& settings);
+  /// Plain least squares again.
+  void clearRobust();
+  bool robust() const { return robust_.has_value(); }
+
   /// Called with every certificate, for example to log each ICP step.
   void setCertificateCallback(CertificateCallback callback) { callback_ = std::move(callback); }
 
   /// The certificate of the last call (status, cost, bound, gap, ...; certified()).
   RegistrationResult lastCertificate() const;
+  /// Robust mode: the last call's result; its inliers index the call's correspondences (the
+  /// pcl::Correspondences entries, the index lists, or the points), skipped ones excluded.
+  RobustResult lastRobustResult() const;
   /// Correspondences the last call used, and those it skipped (non-finite point or normal,
   /// zero normal).
   std::size_t lastUsedCount() const;
@@ -136,6 +157,9 @@ class TransformationEstimationCertified
   RegistrationResult solvePairs(const pcl::PointCloud<PointSource>& cloud_src,
                                 const pcl::PointCloud<PointTarget>& cloud_tgt, std::size_t count,
                                 const PairAt& pair_at) const;
+  /// Robust mode: GNC-TLS on the used terms; pair_of maps each to its pair index.
+  RegistrationResult solveRobust(const std::vector<Correspondence>& correspondences,
+                                 const std::vector<std::size_t>& pair_of) const;
   /// For the input errors found before any pair is read.
   static Pair noPair(std::size_t) { return {0, 0, 0.0}; }
 
@@ -149,6 +173,8 @@ class TransformationEstimationCertified
 
   mutable std::mutex mutex_;  ///< guards the members below
   mutable Registration registration_;
+  mutable std::optional<RobustRegistration> robust_;
+  mutable RobustResult last_robust_;
   mutable RegistrationResult last_certificate_;
   mutable std::size_t last_used_ = 0;
   mutable std::size_t last_skipped_ = 0;

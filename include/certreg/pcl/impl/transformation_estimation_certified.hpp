@@ -32,6 +32,38 @@ TransformationEstimationCertified<PointSource, PointTarget, Scalar>::lastCertifi
 }
 
 template <typename PointSource, typename PointTarget, typename Scalar>
+void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::setNoiseBound(double c) {
+  if (c == 0.0) {
+    clearRobust();
+    return;
+  }
+  RobustSettings settings;
+  settings.noise_bound = c;
+  settings.registration = settings_;
+  setRobustSettings(settings);
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::setRobustSettings(
+    const RobustSettings& settings) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  robust_.emplace(settings);
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::clearRobust() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  robust_.reset();
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+RobustResult TransformationEstimationCertified<PointSource, PointTarget, Scalar>::lastRobustResult()
+    const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return last_robust_;
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
 std::size_t TransformationEstimationCertified<PointSource, PointTarget, Scalar>::lastUsedCount()
     const {
   std::lock_guard<std::mutex> lock(mutex_);
@@ -143,6 +175,7 @@ void TransformationEstimationCertified<PointSource, PointTarget, Scalar>::estima
     std::lock_guard<std::mutex> lock(mutex_);
     last_used_ = 0;
     last_skipped_ = 0;
+    last_robust_ = RobustResult();
     if (input_error.empty()) {
       result = solvePairs(cloud_src, cloud_tgt, count, pair_at);
     } else {
@@ -206,6 +239,8 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
     double weight;
   };
   std::optional<QuadraticFormAccumulator> accumulator;
+  std::vector<Correspondence> robust_input;  // robust mode: the used terms ...
+  std::vector<std::size_t> robust_pair;      // ... and the pair each came from
   std::size_t used = 0;
   std::size_t skipped = 0;
   for (std::size_t k = 0; k < count; ++k) {
@@ -241,8 +276,18 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
       ++skipped;
       continue;
     }
-    if (!accumulator) accumulator.emplace(term.x, term.y);
     ++used;
+    if (robust_) {
+      robust_input.push_back(
+          term.type == PrimitiveType::kPoint
+              ? Correspondence::pointToPoint(term.x, term.y, term.weight)
+          : term.type == PrimitiveType::kLine
+              ? Correspondence::pointToLine(term.x, term.y, term.direction, term.weight)
+              : Correspondence::pointToPlane(term.x, term.y, term.direction, term.weight));
+      robust_pair.push_back(k);
+      continue;
+    }
+    if (!accumulator) accumulator.emplace(term.x, term.y);
     switch (term.type) {
       case PrimitiveType::kPoint:
         accumulator->addPointToPoint(term.x, term.y, term.weight);
@@ -258,10 +303,30 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
   }
   last_used_ = used;
   last_skipped_ = skipped;
+  if (robust_ && !robust_input.empty()) return solveRobust(robust_input, robust_pair);
   if (!accumulator) {
     return reject("no finite correspondences (" + std::to_string(skipped) + " skipped)");
   }
   return registration_.solve(accumulator->form());
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, Scalar>::solveRobust(
+    const std::vector<Correspondence>& correspondences,
+    const std::vector<std::size_t>& pair_of) const {
+  last_robust_ = robust_->solve(correspondences);
+  if (last_robust_.offending_index)
+    last_robust_.offending_index = pair_of[*last_robust_.offending_index];
+  for (std::size_t& i : last_robust_.inliers) i = pair_of[i];
+  // The inliers' certificate, with the robust pose and status (degenerate when the inliers do
+  // not fix the pose, with the pose GNC found).
+  RegistrationResult result = last_robust_.inlier_result;
+  result.status = last_robust_.status;
+  result.reason = last_robust_.reason;
+  result.offending_index = last_robust_.offending_index;
+  result.R_target_source = last_robust_.R_target_source;
+  result.t_target_source = last_robust_.t_target_source;
+  return result;
 }
 
 }  // namespace certreg
