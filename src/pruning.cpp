@@ -205,10 +205,16 @@ std::vector<std::size_t> consistentPoints(const std::vector<Correspondence>& cor
   return toCorrespondences(graph, members);
 }
 
+#ifndef CERTREG_HAVE_CLIQUER
+std::vector<std::size_t> consensusPoints(const std::vector<Correspondence>& /*correspondences*/,
+                                         const std::vector<double>& /*c2*/,
+                                         const CliqueSearchLimits& /*limits*/) {
+  return {};
+}
+#else
 std::vector<std::size_t> consensusPoints(const std::vector<Correspondence>& correspondences,
                                          const std::vector<double>& c2,
                                          const CliqueSearchLimits& limits) {
-  if (!haveCliqueSearch()) return {};
   const auto start = std::chrono::steady_clock::now();
   const ConsistencyGraph graph = consistencyGraph(correspondences, c2);
   if (graph.vertices() < 3) return {};
@@ -216,7 +222,6 @@ std::vector<std::size_t> consensusPoints(const std::vector<Correspondence>& corr
   for (const std::uint64_t word : graph.rows) edges += std::bitset<64>(word).count();
   const double pairs = static_cast<double>(graph.vertices()) * (graph.vertices() - 1);
   if (static_cast<double>(edges) > limits.max_density * pairs) return {};
-#ifdef CERTREG_HAVE_CLIQUER
   const auto seconds_left = [&] {
     return limits.seconds -
            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -249,9 +254,7 @@ std::vector<std::size_t> consensusPoints(const std::vector<Correspondence>& corr
     score.score(members.data(), size + 1);
   }
   return toCorrespondences(graph, score.best());
-#else
-  return {};
-#endif
 }
+#endif
 
 }  // namespace certreg
