@@ -3,7 +3,7 @@
 #include <pcl/features/normal_3d.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
-#include <pcl/registration/correspondence_rejection_distance.h>
+#include <pcl/registration/correspondence_rejection_trimmed.h>
 #include <pcl/registration/icp.h>
 #include <pcl/registration/transformation_estimation_point_to_plane_lls.h>
 #include <pcl/registration/transformation_estimation_svd.h>
@@ -252,9 +252,9 @@ TEST(PclIcp, WithNormalsConvergesOnTheBunny) {
 
 // ICP from bun0, with a quarter of its points repeated 0.25 m aside (scan parts the target does
 // not overlap), to bun4, with every nearest neighbour as a correspondence (no distance limit).
-// Least squares is pulled far off by the unmatched part; with PCL's distance rejector (0.05) it
-// reaches the pose of ICP on the clean pair (PCL's test); the robust estimator (noise bound 0.05)
-// reaches the same pose with no rejector.
+// Least squares is pulled far off by the unmatched part; with PCL's trimmed rejector (overlap
+// 0.8) it reaches the pose of ICP on the clean pair (PCL's test value); the robust estimator
+// (noise bound 0.05) reaches the same pose with no rejector.
 TEST(PclIcp, RobustEstimatorNeedsNoRejectorOnPartiallyOverlappingScans) {
   auto bun0 = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   auto bun4 = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
@@ -263,16 +263,16 @@ TEST(PclIcp, RobustEstimatorNeedsNoRejectorOnPartiallyOverlappingScans) {
   }
   using Estimator = TransformationEstimationCertified<pcl::PointXYZ, pcl::PointXYZ>;
   const auto run = [&](const pcl::PointCloud<pcl::PointXYZ>::Ptr& source,
-                       const std::shared_ptr<Estimator>& estimator, double rejector_distance) {
+                       const std::shared_ptr<Estimator>& estimator, double overlap) {
     pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
     icp.setInputSource(source);
     icp.setInputTarget(bun4);
     icp.setMaximumIterations(100);
     icp.setTransformationEpsilon(1e-10);
     icp.setTransformationEstimation(estimator);
-    if (rejector_distance > 0.0) {
-      auto rejector = std::make_shared<pcl::registration::CorrespondenceRejectorDistance>();
-      rejector->setMaximumDistance(static_cast<float>(rejector_distance));
+    if (overlap > 0.0) {
+      auto rejector = std::make_shared<pcl::registration::CorrespondenceRejectorTrimmed>();
+      rejector->setOverlapRatio(static_cast<float>(overlap));
       icp.addCorrespondenceRejector(rejector);
     }
     pcl::PointCloud<pcl::PointXYZ> aligned;
@@ -286,7 +286,7 @@ TEST(PclIcp, RobustEstimatorNeedsNoRejectorOnPartiallyOverlappingScans) {
   const auto metres = [](const Eigen::Matrix4d& a, const Eigen::Matrix4d& b) {
     return (a.topRightCorner<3, 1>() - b.topRightCorner<3, 1>()).norm();
   };
-  const Eigen::Matrix4d clean = run(bun0, std::make_shared<Estimator>(), 0.05);
+  const Eigen::Matrix4d clean = run(bun0, std::make_shared<Estimator>(), 0.0);
   EXPECT_NEAR(clean(0, 0), 0.8806, 2e-3);  // PCL's own test value for this pair
   auto partial = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>(*bun0);
   for (std::size_t i = 0; i < bun0->size(); i += 4) {
@@ -295,7 +295,7 @@ TEST(PclIcp, RobustEstimatorNeedsNoRejectorOnPartiallyOverlappingScans) {
     partial->push_back(aside);
   }
   const Eigen::Matrix4d least_squares = run(partial, std::make_shared<Estimator>(), 0.0);
-  const Eigen::Matrix4d rejected = run(partial, std::make_shared<Estimator>(), 0.05);
+  const Eigen::Matrix4d rejected = run(partial, std::make_shared<Estimator>(), 0.8);
   const auto robust = std::make_shared<Estimator>();
   robust->setNoiseBound(0.05);
   int certified_steps = 0;
