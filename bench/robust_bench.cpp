@@ -158,14 +158,16 @@ void outlierRates(benchmark::internal::Benchmark* benchmark) {
   for (int rate : {0, 20, 50, 80, 90, 95, 99}) benchmark->Arg(rate);
 }
 
-void BM_Robust_certreg(benchmark::State& state) {
+void runCertreg(benchmark::State& state, PrimitiveType type) {
   RobustSettings settings;
   settings.noise_bound = kNoiseBound;
   RobustRegistration robust(settings);
-  runProblems(state, PrimitiveType::kPoint, [&](const Problem& problem) {
+  runProblems(state, type, [&](const Problem& problem) {
     return robust.solve(problem.correspondences).R_target_source;
   });
 }
+
+void BM_Robust_certreg(benchmark::State& state) { runCertreg(state, PrimitiveType::kPoint); }
 BENCHMARK(BM_Robust_certreg)->Apply(outlierRates);
 
 void BM_Robust_LeastSquares(benchmark::State& state) {
@@ -263,14 +265,7 @@ BENCHMARK(BM_Robust_TEASER)->Apply(outlierRates);
 #endif
 
 // Point-to-plane correspondences (normals from the mesh), where TEASER++ has no answer.
-void BM_RobustPlanes_certreg(benchmark::State& state) {
-  RobustSettings settings;
-  settings.noise_bound = kNoiseBound;
-  RobustRegistration robust(settings);
-  runProblems(state, PrimitiveType::kPlane, [&](const Problem& problem) {
-    return robust.solve(problem.correspondences).R_target_source;
-  });
-}
+void BM_RobustPlanes_certreg(benchmark::State& state) { runCertreg(state, PrimitiveType::kPlane); }
 BENCHMARK(BM_RobustPlanes_certreg)->Apply(outlierRates);
 
 }  // namespace

@@ -17,6 +17,17 @@ Eigen::Matrix4d RobustResult::T_target_source() const {
   return T;
 }
 
+RegistrationResult RobustResult::asRegistrationResult() const {
+  RegistrationResult result = inlier_result;
+  result.status = status;
+  result.R_target_source = R_target_source;
+  result.t_target_source = t_target_source;
+  result.solve_time_us = solve_time_us;
+  result.offending_index = offending_index;
+  result.reason = reason;
+  return result;
+}
+
 namespace {
 
 // Why the settings cannot be used for `count` correspondences; empty when they can.

@@ -26,19 +26,6 @@ struct SolveOptions {
   double noise_bound = 0.0;  // with robust
 };
 
-// The robust result in the shape of a plain one: its pose and status, with the certificate of
-// the least-squares solve on its inliers.
-RegistrationResult asRegistrationResult(const RobustResult& robust) {
-  RegistrationResult result = robust.inlier_result;
-  result.status = robust.status;
-  result.R_target_source = robust.R_target_source;
-  result.t_target_source = robust.t_target_source;
-  result.solve_time_us = robust.solve_time_us;
-  result.offending_index = robust.offending_index;
-  result.reason = robust.reason;
-  return result;
-}
-
 nlohmann::json toJson(const std::string& file, const RegistrationResult& result) {
   nlohmann::json out = certificateJson(result);
   out["file"] = printable(file);
@@ -92,7 +79,7 @@ int runSolve(const SolveOptions& options) {
     } else {
       if (options.robust) {
         robust = robust_registration.solve(file.correspondences);
-        result = asRegistrationResult(robust);
+        result = robust.asRegistrationResult();
       } else {
         result = registration.solve(file.correspondences);
       }

@@ -81,6 +81,9 @@ struct RobustResult {
 
   bool certified() const { return status == RegistrationStatus::kCertified; }
   Eigen::Matrix4d T_target_source() const;  ///< 4x4 homogeneous
+  /// This result in the shape of a plain one: inlier_result (the certificate of the inliers'
+  /// least-squares solve) with this result's pose, status, reason, offending index and time.
+  RegistrationResult asRegistrationResult() const;
 };
 
 /// GNC-TLS over any mix of correspondences (points, lines, planes, information matrices,

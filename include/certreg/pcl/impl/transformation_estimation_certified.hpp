@@ -318,15 +318,7 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
   if (last_robust_.offending_index)
     last_robust_.offending_index = pair_of[*last_robust_.offending_index];
   for (std::size_t& i : last_robust_.inliers) i = pair_of[i];
-  // The inliers' certificate, with the robust pose and status (degenerate when the inliers do
-  // not fix the pose, with the pose GNC found).
-  RegistrationResult result = last_robust_.inlier_result;
-  result.status = last_robust_.status;
-  result.reason = last_robust_.reason;
-  result.offending_index = last_robust_.offending_index;
-  result.R_target_source = last_robust_.R_target_source;
-  result.t_target_source = last_robust_.t_target_source;
-  return result;
+  return last_robust_.asRegistrationResult();
 }
 
 }  // namespace certreg
