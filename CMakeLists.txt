@@ -53,6 +53,7 @@ add_library(certreg
   src/so3.cpp
   src/registration.cpp
   src/robust_registration.cpp
+  src/consistency_graph.cpp
   src/pruning.cpp
   src/certificate.cpp
   src/dual_bound.cpp

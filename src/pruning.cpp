@@ -22,52 +22,9 @@ namespace {
 // at most 0.73.
 constexpr double kRigidCliqueFraction = 0.9;
 
-// The plain points in structure-of-arrays form and their consistency graph as bit rows.
-struct ConsistencyGraph {
-  std::vector<std::size_t> points;  // vertex -> correspondence
-  Eigen::Matrix3Xd x, y;
-  Eigen::VectorXd slack;  // c_i / sqrt(w_i): the bound on ||R x_i + t - y_i||
-  int words = 0;
-  std::vector<std::uint64_t> rows;
-
-  int vertices() const { return static_cast<int>(points.size()); }
-};
-
-ConsistencyGraph consistencyGraph(const std::vector<Correspondence>& correspondences,
-                                  const std::vector<double>& c2) {
-  ConsistencyGraph graph;
-  for (std::size_t i = 0; i < correspondences.size(); ++i) {
-    if (isPlainPoint(correspondences[i])) graph.points.push_back(i);
-  }
-  const auto n = static_cast<Eigen::Index>(graph.points.size());
-  graph.x.resize(3, n);
-  graph.y.resize(3, n);
-  graph.slack.resize(n);
-  for (Eigen::Index a = 0; a < n; ++a) {
-    const std::size_t i = graph.points[static_cast<std::size_t>(a)];
-    graph.x.col(a) = correspondences[i].source_point;
-    graph.y.col(a) = correspondences[i].target_point;
-    graph.slack(a) = std::sqrt(c2[i] / correspondences[i].weight);
-  }
-  const Eigen::Index words = (n + 63) / 64;
-  graph.words = static_cast<int>(words);
-  graph.rows.assign(static_cast<std::size_t>(n * words), 0);
-  Eigen::VectorXd excess(n);  // | ||x_a - x_b|| - ||y_a - y_b|| | - slack_b, for b > a
-  for (Eigen::Index a = 0; a + 1 < n; ++a) {
-    const Eigen::Index rest = n - a - 1;
-    excess.tail(rest) = ((graph.x.rightCols(rest).colwise() - graph.x.col(a)).colwise().norm() -
-                         (graph.y.rightCols(rest).colwise() - graph.y.col(a)).colwise().norm())
-                            .transpose()
-                            .cwiseAbs() -
-                        graph.slack.tail(rest);
-    for (Eigen::Index b = a + 1; b < n; ++b) {
-      if (!(excess(b) <= graph.slack(a))) continue;
-      graph.rows[static_cast<std::size_t>(a * words + b / 64)] |= std::uint64_t{1} << (b % 64);
-      graph.rows[static_cast<std::size_t>(b * words + a / 64)] |= std::uint64_t{1} << (a % 64);
-    }
-  }
-  return graph;
-}
+// The vertices of highest degree among which the seed of the first clique search is chosen.
+constexpr int kSeedVertices = 64;
+constexpr int kSeedCandidates = 8;
 
 #ifdef CERTREG_HAVE_CLIQUER
 std::mutex& cliquerLock() {
@@ -141,28 +98,146 @@ class ConsensusScore {
   std::vector<int> best_;
 };
 
-// The neighbours of vertex v after it, w > v with v ~ w, into `after`; their induced graph's
-// bit rows into `rows` (words_out words a row).
-void laterNeighbourhood(const ConsistencyGraph& graph, int v, std::vector<int>& after,
-                        std::vector<std::uint64_t>& rows, int& words_out) {
-  after.clear();
-  const std::uint64_t* row = graph.rows.data() + static_cast<std::size_t>(v) * graph.words;
-  for (int w = v + 1; w < graph.vertices(); ++w) {
-    if ((row[w / 64] >> (w % 64)) & 1u) after.push_back(w);
+// A clique of v with its neighbours w >= from, greedy: the neighbours in `order`, each kept
+// when adjacent to all kept before. Into `clique`, without v.
+void greedyClique(const ConsistencyGraph& graph, int v, int from, const std::vector<int>& order,
+                  std::vector<int>& clique) {
+  const std::uint64_t* row_v = graph.row(v);
+  std::vector<std::uint64_t> kept(static_cast<std::size_t>(graph.words), 0);
+  clique.clear();
+  for (const int w : order) {
+    if (w < from || !hasEdge(row_v, w)) continue;
+    const std::uint64_t* row_w = graph.row(w);
+    bool adjacent = true;
+    for (int k = 0; k < graph.words && adjacent; ++k) adjacent = (kept[k] & ~row_w[k]) == 0;
+    if (!adjacent) continue;
+    kept[w / 64] |= std::uint64_t{1} << (w % 64);
+    clique.push_back(w);
   }
-  const int d = static_cast<int>(after.size());
+}
+
+// The neighbours w >= from of v by decreasing degree among those neighbours.
+std::vector<int> neighboursByDegree(const ConsistencyGraph& graph, int v, int from) {
+  const std::uint64_t* row_v = graph.row(v);
+  std::vector<std::uint64_t> neighbourhood(row_v, row_v + graph.words);
+  for (int w = 0; w < std::min(from, graph.vertices()); ++w) {
+    neighbourhood[w / 64] &= ~(std::uint64_t{1} << (w % 64));
+  }
+  std::vector<int> neighbours;
+  std::vector<int> degree(graph.points.size(), 0);
+  for (int w = 0; w < graph.vertices(); ++w) {
+    if (!hasEdge(neighbourhood.data(), w)) continue;
+    neighbours.push_back(w);
+    const std::uint64_t* row_w = graph.row(w);
+    for (int k = 0; k < graph.words; ++k) degree[w] += popcount(row_w[k] & neighbourhood[k]);
+  }
+  std::stable_sort(neighbours.begin(), neighbours.end(),
+                   [&](int a, int b) { return degree[a] > degree[b]; });
+  return neighbours;
+}
+
+// The neighbours w >= from of vertex v that can be in a clique through v of at least `size`
+// vertices, into `candidates`, and their induced graph's bit rows into `rows` (words_out words
+// a row): the neighbours with fewer than size - 2 neighbours among those left are removed until
+// none is (a core), as a member of such a clique has size - 2 neighbours in it besides v.
+void cliqueCandidates(const ConsistencyGraph& graph, int v, int from, int size,
+                      std::vector<int>& candidates, std::vector<std::uint64_t>& rows,
+                      int& words_out) {
+  const int words = graph.words;
+  const auto row = [&](int w) { return graph.row(w); };
+  std::vector<std::uint64_t> alive(row(v), row(v) + words);
+  for (int w = 0; w < std::min(from, graph.vertices()); ++w) {
+    alive[w / 64] &= ~(std::uint64_t{1} << (w % 64));
+  }
+  std::vector<int> neighbours, degree(graph.points.size(), 0);
+  for (int w = 0; w < graph.vertices(); ++w) {
+    if (!hasEdge(alive.data(), w)) continue;
+    neighbours.push_back(w);
+    for (int k = 0; k < words; ++k) degree[w] += popcount(row(w)[k] & alive[k]);
+  }
+  const int needed = size - 2;
+  std::vector<int> removed;
+  for (const int w : neighbours) {
+    if (degree[w] >= needed) continue;
+    removed.push_back(w);
+    alive[w / 64] &= ~(std::uint64_t{1} << (w % 64));
+  }
+  while (!removed.empty()) {
+    const int u = removed.back();
+    removed.pop_back();
+    for (int k = 0; k < words; ++k) {
+      for (std::uint64_t word = row(u)[k] & alive[k]; word != 0; word &= word - 1) {
+        const int w = 64 * k + __builtin_ctzll(word);
+        if (--degree[w] == needed - 1) {
+          removed.push_back(w);
+          alive[w / 64] &= ~(std::uint64_t{1} << (w % 64));
+        }
+      }
+    }
+  }
+  candidates.clear();
+  for (const int w : neighbours) {
+    if (hasEdge(alive.data(), w)) candidates.push_back(w);
+  }
+  const int d = static_cast<int>(candidates.size());
   words_out = (d + 63) / 64;
   rows.assign(static_cast<std::size_t>(d) * words_out, 0);
   for (int a = 0; a < d; ++a) {
-    const std::uint64_t* source =
-        graph.rows.data() + static_cast<std::size_t>(after[a]) * graph.words;
     std::uint64_t* target = rows.data() + static_cast<std::size_t>(a) * words_out;
     for (int b = 0; b < d; ++b) {
-      if ((source[after[b] / 64] >> (after[b] % 64)) & 1u)
+      if (hasEdge(row(candidates[a]), candidates[b]))
         target[b / 64] |= std::uint64_t{1} << (b % 64);
     }
   }
 }
+
+// Maximum cliques through single vertices, scored as they are found.
+class CliquesThrough {
+ public:
+  CliquesThrough(const ConsistencyGraph& graph, ConsensusScore& score, std::vector<int> order)
+      : graph_(graph), score_(score), order_(std::move(order)), members_(graph.points.size() + 1) {}
+
+  const std::vector<int>& order() const { return order_; }
+
+  // The size of a greedy clique of v with its neighbours w >= from, taken in decreasing order
+  // of their degree in the whole graph or, when `local`, among those neighbours (better, slower).
+  int greedySize(int v, int from, bool local) {
+    greedyClique(graph_, v, from, local ? neighboursByDegree(graph_, v, from) : order_, greedy_);
+    return static_cast<int>(greedy_.size()) + 1;
+  }
+
+  // A maximum clique of v with its neighbours w >= from, scored, unless they are too few to beat
+  // the best consensus; its size (0 when skipped). The greedy clique bounds it below, so only
+  // the core of neighbours that can hold a larger one is searched.
+  int scoreClique(int v, int from, bool local) {
+    const int lower = greedySize(v, from, local);
+    if (lower < 3 || lower < score_.bestSize()) return 0;
+    int words = 0;
+    cliqueCandidates(graph_, v, from, lower + 1, candidates_, rows_, words);
+    int size = 0;
+    if (candidates_.size() > greedy_.size()) {  // else the greedy clique is the whole core
+      size = certreg_maximum_clique(static_cast<int>(candidates_.size()), rows_.data(), words,
+                                    HUGE_VAL, members_.data());
+      for (int k = 0; k < size; ++k) members_[k] = candidates_[members_[k]];
+    }
+    if (size < static_cast<int>(greedy_.size())) {
+      std::copy(greedy_.begin(), greedy_.end(), members_.begin());
+      size = static_cast<int>(greedy_.size());
+    }
+    members_[size] = v;
+    score_.score(members_.data(), size + 1);
+    return size + 1;
+  }
+
+ private:
+  const ConsistencyGraph& graph_;
+  ConsensusScore& score_;
+  std::vector<int> order_;  // by decreasing degree
+  std::vector<int> greedy_, candidates_;
+  std::vector<std::uint64_t> rows_;
+  std::vector<int> members_;
+};
+
 #endif
 
 std::vector<std::size_t> toCorrespondences(const ConsistencyGraph& graph,
@@ -174,10 +249,6 @@ std::vector<std::size_t> toCorrespondences(const ConsistencyGraph& graph,
 }
 
 }  // namespace
-
-bool isPlainPoint(const Correspondence& c) {
-  return c.type == PrimitiveType::kPoint && !c.information && c.weight > 0.0;
-}
 
 bool haveCliqueSearch() {
 #ifdef CERTREG_HAVE_CLIQUER
@@ -216,43 +287,59 @@ std::vector<std::size_t> consensusPoints(const std::vector<Correspondence>& corr
                                          const std::vector<double>& c2,
                                          const CliqueSearchLimits& limits) {
   const auto start = std::chrono::steady_clock::now();
-  const ConsistencyGraph graph = consistencyGraph(correspondences, c2);
-  if (graph.vertices() < 3) return {};
-  std::int64_t edges = 0;
-  for (const std::uint64_t word : graph.rows) edges += std::bitset<64>(word).count();
-  const double pairs = static_cast<double>(graph.vertices()) * (graph.vertices() - 1);
-  if (static_cast<double>(edges) > limits.max_density * pairs) return {};
+  const ConsistencyGraph graph = consistencyGraph(correspondences, c2, limits.max_density);
+  if (graph.vertices() < 3 || graph.rows.empty() || graph.density() > limits.max_density) {
+    return {};
+  }
   const auto seconds_left = [&] {
     return limits.seconds -
            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   };
-  std::vector<int> members(graph.points.size());
   ConsensusScore score(graph);
   const std::lock_guard<std::mutex> lock(cliquerLock());
-  const int largest = certreg_maximum_clique(graph.vertices(), graph.rows.data(), graph.words,
-                                             seconds_left(), members.data());
-  if (largest <= 0) return {};
+  // Inliers have the most consistent pairs (their own clique on top of chance agreements), so
+  // among the vertices of highest degree the one with the largest greedy clique is tried first:
+  // when its maximum clique is rigid it is the answer, found in a fraction of the graph.
+  CliquesThrough cliques(graph, score, verticesByDegree(graph));
+  // The seed: of the vertices of highest degree, the few adjacent to most of the others (the
+  // inliers among them are a clique), and of those the one with the largest greedy clique.
+  const int top = std::min(kSeedVertices, graph.vertices());
+  std::vector<std::pair<int, int> > adjacency;  // (-adjacent, vertex)
+  for (int a = 0; a < top; ++a) {
+    const int v = cliques.order()[static_cast<std::size_t>(a)];
+    const std::uint64_t* row = graph.row(v);
+    int adjacent = 0;
+    for (int b = 0; b < top; ++b)
+      adjacent += hasEdge(row, cliques.order()[static_cast<std::size_t>(b)]);
+    adjacency.emplace_back(-adjacent, v);
+  }
+  std::sort(adjacency.begin(), adjacency.end());
+  int seed = -1, seed_size = 0;
+  for (int k = 0; k < std::min(kSeedCandidates, top); ++k) {
+    const int v = adjacency[static_cast<std::size_t>(k)].second;
+    const int size = cliques.greedySize(v, 0, true);
+    if (size > seed_size) {
+      seed = v;
+      seed_size = size;
+    }
+  }
+  int largest = seed < 0 ? 0 : cliques.scoreClique(seed, 0, true);
+  if (largest > 0 && score.bestSize() >= kRigidCliqueFraction * largest) {
+    return toCorrespondences(graph, score.best());
+  }
+  std::vector<int> members(graph.points.size());
+  largest = certreg_maximum_clique(graph.vertices(), graph.rows.data(), graph.words, seconds_left(),
+                                   members.data());
+  if (largest <= 0) return toCorrespondences(graph, score.best());
   score.score(members.data(), largest);
   if (score.bestSize() >= kRigidCliqueFraction * largest) {
     return toCorrespondences(graph, score.best());
   }
   // A maximum clique of each vertex's later neighbours, with the vertex: the largest clique whose
-  // first vertex it is, so the inliers' clique is among them once its first inlier is reached;
-  // skipped when it cannot beat the best consensus.
-  std::vector<int> after;
-  std::vector<std::uint64_t> rows;
-  for (int v = 0; v < graph.vertices() && seconds_left() > 0.0; ++v) {
-    int words = 0;
-    laterNeighbourhood(graph, v, after, rows, words);
-    if (after.size() < 2 || static_cast<int>(after.size()) < score.bestSize()) continue;
-    // Unlimited: the time is checked between vertices.
-    const int size = certreg_maximum_clique(static_cast<int>(after.size()), rows.data(), words,
-                                            HUGE_VAL, members.data());
-    if (size < 2) continue;
-    for (int k = 0; k < size; ++k) members[k] = after[members[k]];
-    members[size] = v;
-    score.score(members.data(), size + 1);
-  }
+  // first vertex it is, so the inliers' clique is among them once its first inlier is reached.
+  // Unlimited searches: the time is checked between vertices.
+  for (int v = 0; v < graph.vertices() && seconds_left() > 0.0; ++v)
+    cliques.scoreClique(v, v + 1, false);
   return toCorrespondences(graph, score.best());
 }
 #endif

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "certreg/correspondence.hpp"
+#include "consistency_graph.hpp"
 
 namespace certreg {
 
@@ -17,9 +18,6 @@ struct CliqueSearchLimits {
   double seconds = std::numeric_limits<double>::infinity();
   double max_density = 1.0;
 };
-
-/// Whether a correspondence is a plain point-to-point one (no information matrix, weight > 0).
-bool isPlainPoint(const Correspondence& correspondence);
 
 /// Whether the library was built with Cliquer (CERTREG_WITH_CLIQUER); without it
 /// consistentPoints and consensusPoints find nothing.
@@ -39,12 +37,18 @@ std::vector<std::size_t> consistentPoints(const std::vector<Correspondence>& cor
 /// chance among many outliers, and when inliers are few such cliques outgrow theirs (at 99%
 /// outliers of 1000, cliques of 14 to 16 against 10 inliers). So cliques are scored by the
 /// truncated least-squares cost of their fit (Umeyama), refitted once on its consensus: the
-/// consensus counted, ties broken by the residuals. The maximum
-/// clique is scored first; when its consensus holds less than 0.9 of its vertices (it is not
-/// rigid), so is, for each vertex, a maximum clique of it with its later neighbours (the
-/// largest clique it is the first vertex of), unless those neighbours are too few to beat the
-/// best consensus. Ascending; empty as consistentPoints, and when the graph is denser than
-/// limits.max_density or the maximum clique is not found in time.
+/// consensus counted, ties broken by the residuals. In order, until the best consensus holds at
+/// least 0.9 of the largest clique scored (it is rigid):
+///  1. a maximum clique through a seed: of the 64 vertices of highest degree, the 8 adjacent to
+///     most of the others (the inliers among them are a clique), and of those the one with the
+///     largest greedy clique. Only the core of its neighbours that can hold a clique larger than
+///     the greedy one is searched (each needs that many neighbours among the others), which at
+///     80-95% outliers leaves little but the inliers;
+///  2. a maximum clique of the whole graph;
+///  3. for each vertex, a maximum clique of it with its later neighbours (the largest clique it is
+///     the first vertex of), unless those neighbours are too few to beat the best consensus.
+/// Ascending; empty as consistentPoints, and when the graph is denser than limits.max_density.
+/// After limits.seconds, the best so far.
 std::vector<std::size_t> consensusPoints(const std::vector<Correspondence>& correspondences,
                                          const std::vector<double>& c2,
                                          const CliqueSearchLimits& limits);

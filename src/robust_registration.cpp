@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <utility>
 
@@ -203,19 +204,17 @@ RobustResult RobustRegistration::solve(const std::vector<Correspondence>& corres
     c2[i] = c * c;
   }
 
-  // Candidate poses: GNC on every correspondence, and GNC on the best-consensus clique of
-  // consistent points with the other kinds; the candidate whose certified inlier fit has the lowest
-  // TLS cost over every correspondence (the global consensus) is the answer.
+  // Candidate poses: GNC on the plain points of the best-consensus clique with every other
+  // correspondence, and GNC on every correspondence when there is no clique candidate (or as a
+  // cross-check); the candidate whose certified inlier fit has the lowest TLS cost over every
+  // correspondence (the global consensus) is the answer.
   int iterations = 0;
   Pose pose;
-  if (!graduate(correspondences, c2, pose, iterations, result.reason)) return finish(result);
-  result = certifyInliers(correspondences, c2, pose);
-  std::size_t points = 0;
-  for (const Correspondence& c : correspondences) points += isPlainPoint(c) ? 1 : 0;
-  std::size_t inlier_points = 0;
-  for (const std::size_t i : result.inliers) inlier_points += isPlainPoint(correspondences[i]);
-  if (static_cast<double>(inlier_points) <
-      settings_.prune_below_inlier_fraction * static_cast<double>(points)) {
+  std::optional<RobustResult> best;
+  const auto consider = [&](RobustResult candidate) {
+    if (!best || candidate.tls_cost < best->tls_cost) best = std::move(candidate);
+  };
+  if (settings_.clique_pruning) {
     const std::vector<std::size_t> clique = consensusPoints(
         correspondences, c2, {settings_.clique_search_seconds, settings_.max_graph_density});
     if (!clique.empty()) {
@@ -231,11 +230,15 @@ RobustResult RobustRegistration::solve(const std::vector<Correspondence>& corres
       }
       std::string reason;
       if (graduate(pruned, pruned_c2, pose, iterations, reason)) {
-        RobustResult candidate = certifyInliers(correspondences, c2, pose);
-        if (candidate.tls_cost < result.tls_cost) result = std::move(candidate);
+        consider(certifyInliers(correspondences, c2, pose));
       }
     }
   }
+  if (!best || best->status == RegistrationStatus::kDegenerate || settings_.cross_check) {
+    if (!graduate(correspondences, c2, pose, iterations, result.reason)) return finish(result);
+    consider(certifyInliers(correspondences, c2, pose));
+  }
+  result = std::move(*best);
   result.gnc_iterations = iterations;
   return finish(result);
 }

@@ -94,7 +94,7 @@ TEST(RobustRegistration, PointsWithNineteenTwentiethsOutliersNeedTheCliqueSearch
   constexpr double kBound = 0.06;
   RobustRegistration robust(boundOf(kBound));
   RobustSettings gnc_only = boundOf(kBound);
-  gnc_only.prune_below_inlier_fraction = 0.0;
+  gnc_only.clique_pruning = false;
   RobustRegistration plain_gnc(gnc_only);
   int gnc_failures = 0;
   for (int trial = 0; trial < 4; ++trial) {
@@ -106,6 +106,50 @@ TEST(RobustRegistration, PointsWithNineteenTwentiethsOutliersNeedTheCliqueSearch
         geodesicAngle(alone.R_target_source, data.problem.R_target_source) > kDegree ? 1 : 0;
   }
   EXPECT_GE(gnc_failures, 1);  // GNC alone does not always get there
+}
+
+// The bit rows against the definition, pair by pair, over 150 vertices (three words a row, so
+// tiles on and off the diagonal and a partial last word), with weights and bounds of their own.
+TEST(ConsistencyGraph, RowsAreThePairwiseDistanceTest) {
+  std::mt19937_64 rng(107);
+  std::uniform_real_distribution<double> cube(-1.0, 1.0), unit(0.5, 2.0);
+  const Eigen::Matrix3d R = randomRotation(rng);
+  std::vector<Correspondence> correspondences;
+  std::vector<double> c2;
+  for (int i = 0; i < 152; ++i) {
+    const Eigen::Vector3d x(cube(rng), cube(rng), cube(rng));
+    const Eigen::Vector3d y = i % 3 == 0
+                                  ? Eigen::Vector3d(cube(rng), cube(rng), cube(rng))
+                                  : Eigen::Vector3d(R * x + 0.05 * Eigen::Vector3d::Random());
+    correspondences.push_back(i == 40 ? Correspondence::pointToPlane(x, y, Eigen::Vector3d::UnitZ())
+                                      : Correspondence::pointToPoint(x, y, unit(rng)));
+    c2.push_back(std::pow(0.1 * unit(rng), 2));
+  }
+  correspondences[77].weight = 0.0;  // not a plain point either
+  const ConsistencyGraph graph = consistencyGraph(correspondences, c2);
+  ASSERT_EQ(graph.vertices(), 150);
+  ASSERT_EQ(graph.words, 3);
+  int edges = 0;
+  for (int a = 0; a < graph.vertices(); ++a) {
+    for (int b = 0; b < graph.words * 64; ++b) {
+      bool expected = false;
+      if (b < graph.vertices() && b != a) {
+        const Correspondence& i = correspondences[graph.points[static_cast<std::size_t>(a)]];
+        const Correspondence& j = correspondences[graph.points[static_cast<std::size_t>(b)]];
+        const double slack = std::sqrt(c2[graph.points[static_cast<std::size_t>(a)]] / i.weight) +
+                             std::sqrt(c2[graph.points[static_cast<std::size_t>(b)]] / j.weight);
+        expected = std::abs((i.source_point - j.source_point).norm() -
+                            (i.target_point - j.target_point).norm()) <= slack;
+      }
+      EXPECT_EQ(hasEdge(graph.row(a), b), expected) << a << " ~ " << b;
+      edges += expected ? 1 : 0;
+    }
+  }
+  EXPECT_EQ(graph.edges(), edges);
+  EXPECT_GT(edges, 0);
+  EXPECT_LT(graph.density(), 1.0);
+  // Too dense for a bound below its density: the rows are not built.
+  EXPECT_TRUE(consistencyGraph(correspondences, c2, 0.0).rows.empty());
 }
 
 // The clique of consistentPoints against brute force over every subset of a small graph: a

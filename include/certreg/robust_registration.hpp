@@ -35,25 +35,26 @@ struct RobustSettings {
   /// GNC stops when every weight is within this of 0 or 1 and no weight changed by more than it
   /// in the last iteration.
   double weight_tolerance = 1e-6;
-  /// When GNC on all correspondences keeps fewer than this fraction of the plain point-to-point
-  /// ones as inliers, also run GNC on the plain points that agree with the best rigid fit to a
-  /// clique of their pairwise distance consistency graph (Cliquer), with every other
-  /// correspondence, and keep whichever candidate's certified inlier fit has the lower TLS cost
-  /// over all correspondences. Above it GNC alone is reliable (20/20 up to 80% outliers) and the
-  /// clique search in the dense graph of few outliers is the slowest part; 0 never searches,
-  /// above 1 always.
-  double prune_below_inlier_fraction = 0.5;
-  /// The clique search scores the maximum clique by the consensus of its rigid fit, and, when
-  /// that consensus holds less than 0.9 of the clique (outliers agreeing by chance, as at 99%
-  /// outliers), a maximum clique through each vertex (src/pruning.hpp).
-  /// The clique search is skipped when more than this fraction of the point pairs are consistent:
-  /// the pairs then prune little (ICP's neighbours on overlapping scans), and Cliquer's exact
-  /// search in such dense graphs can take exponential time (minutes at 400 points and 0.6). The
-  /// bunny benchmark's graphs have 0.21 to 0.25.
+  /// Prune the plain point-to-point correspondences first: the ones that agree with the best
+  /// rigid fit to a clique of their pairwise distance consistency graph (Cliquer) go to GNC with
+  /// every other correspondence (src/pruning.hpp).
+  bool clique_pruning = true;
+  /// GNC on all correspondences runs when there is no clique candidate (too few plain points, a
+  /// graph denser than max_graph_density) or its inliers are degenerate; with cross_check, always,
+  /// and the candidate whose certified inlier fit has the lower TLS cost over all
+  /// correspondences is kept.
+  bool cross_check = false;
+  /// The clique search scores cliques by the consensus of their rigid fit: first a maximum
+  /// clique through a seed of high degree, then, when its consensus holds less than 0.9 of it,
+  /// the maximum clique, then, when that is not rigid either (outliers agreeing by chance, as at
+  /// 99% outliers), a maximum clique through each vertex (src/pruning.hpp).
+  /// No clique search when more than this fraction of the point pairs are consistent (estimated
+  /// from 32 rows first): the pairs then prune little and GNC alone is reliable (up to 50%
+  /// outliers on the bunny benchmark, whose graphs have 0.21 to 0.25 at 80-99% outliers and 0.4
+  /// at 50%), and exact searches in dense graphs can take exponential time.
   double max_graph_density = 0.5;
-  /// The clique search's time limit, approximate (Cliquer looks at the clock after each vertex
-  /// of its outer loop): when the maximum clique is not found in time there is no clique
-  /// candidate; when the search through each vertex runs out of time, the best clique so far.
+  /// The clique search's time limit, approximate (checked between Cliquer's searches and by
+  /// Cliquer after each vertex of its outer loop): the best clique found by then.
   double clique_search_seconds = 2.0;
   /// The inner weighted solves and the final least-squares solve on the inliers.
   RegistrationSettings registration;
@@ -98,7 +99,7 @@ class RobustRegistration {
 
   /// Whether the library was built with Cliquer (CMake option CERTREG_WITH_CLIQUER, on by
   /// default; Cliquer is GPL-2+): without it there is no clique search
-  /// (prune_below_inlier_fraction has no effect).
+  /// (clique_pruning has no effect).
   static bool hasCliqueSearch();
 
   const RobustSettings& settings() const { return settings_; }

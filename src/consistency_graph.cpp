@@ -1,0 +1,168 @@
+#include "consistency_graph.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace certreg {
+namespace {
+
+// Rows whose degrees estimate the density before the graph is built.
+constexpr int kDensitySampleRows = 32;
+
+// The pairwise test of the consistency graph over the points in structure-of-arrays form,
+// padded to whole words of 64 (the test runs over such blocks, vectorised).
+class PairTest {
+ public:
+  explicit PairTest(const ConsistencyGraph& graph)
+      : n_(graph.vertices()), data_(7, (n_ + 63) / 64 * 64) {
+    data_.setZero();
+    data_.topLeftCorner(3, n_) = graph.x;
+    data_.block(3, 0, 3, n_) = graph.y;
+    data_.row(6).head(n_) = graph.slack.transpose();
+  }
+
+  // Bit k: whether a ~ b for b = 64 block + k, b != a, b < n. a ~ b when |dx - dy| <= s,
+  // dx = ||x_a - x_b||, dy = ||y_a - y_b||, s = slack_a + slack_b; without square roots:
+  // dx^2 + dy^2 - s^2 <= 2 dx dy, that is, its left side is negative or its square is at most
+  // 4 dx^2 dy^2. Symmetric in a and b, bit for bit (the same operations on the same values).
+  std::uint64_t word(Eigen::Index a, Eigen::Index block) const {
+    const Eigen::Index first = block * 64;
+    const double *x0 = &data_(0, first), *x1 = &data_(1, first), *x2 = &data_(2, first);
+    const double *y0 = &data_(3, first), *y1 = &data_(4, first), *y2 = &data_(5, first);
+    const double* slack = &data_(6, first);
+    const double xa0 = data_(0, a), xa1 = data_(1, a), xa2 = data_(2, a);
+    const double ya0 = data_(3, a), ya1 = data_(4, a), ya2 = data_(5, a);
+    const double slack_a = data_(6, a);
+    double margin[64];  // consistent when >= 0
+    for (int k = 0; k < 64; ++k) {
+      const double dx0 = x0[k] - xa0, dx1 = x1[k] - xa1, dx2 = x2[k] - xa2;
+      const double dy0 = y0[k] - ya0, dy1 = y1[k] - ya1, dy2 = y2[k] - ya2;
+      const double sx = dx0 * dx0 + dx1 * dx1 + dx2 * dx2;
+      const double sy = dy0 * dy0 + dy1 * dy1 + dy2 * dy2;
+      const double s = slack_a + slack[k];
+      const double left = sx + sy - s * s;
+      margin[k] = std::max(-left, 4.0 * sx * sy - left * left);
+    }
+    std::uint64_t bits = 0;
+    for (int k = 0; k < 64; ++k) bits |= static_cast<std::uint64_t>(margin[k] >= 0.0) << k;
+    if (a / 64 == block) bits &= ~(std::uint64_t{1} << (a % 64));
+    if (first + 64 > n_) bits &= ~std::uint64_t{0} >> (first + 64 - n_);
+    return bits;
+  }
+
+ private:
+  Eigen::Index n_;
+  Eigen::Matrix<double, 7, Eigen::Dynamic, Eigen::RowMajor> data_;
+};
+
+// The plain points of the correspondences, without their graph.
+ConsistencyGraph consistencyPoints(const std::vector<Correspondence>& correspondences,
+                                   const std::vector<double>& c2) {
+  ConsistencyGraph graph;
+  for (std::size_t i = 0; i < correspondences.size(); ++i) {
+    if (isPlainPoint(correspondences[i])) graph.points.push_back(i);
+  }
+  const auto n = static_cast<Eigen::Index>(graph.points.size());
+  graph.x.resize(3, n);
+  graph.y.resize(3, n);
+  graph.slack.resize(n);
+  for (Eigen::Index a = 0; a < n; ++a) {
+    const std::size_t i = graph.points[static_cast<std::size_t>(a)];
+    graph.x.col(a) = correspondences[i].source_point;
+    graph.y.col(a) = correspondences[i].target_point;
+    graph.slack(a) = std::sqrt(c2[i] / correspondences[i].weight);
+  }
+  graph.words = static_cast<int>((n + 63) / 64);
+  return graph;
+}
+
+// The fraction of consistent pairs, estimated from the rows of kDensitySampleRows vertices
+// evenly spaced (the whole graph when it has no more).
+double sampledDensity(const ConsistencyGraph& graph, const PairTest& test) {
+  const int n = graph.vertices();
+  const int rows = std::min(n, kDensitySampleRows);
+  std::int64_t edges = 0;
+  for (int k = 0; k < rows; ++k) {
+    const Eigen::Index a = static_cast<Eigen::Index>(k) * n / rows;
+    for (Eigen::Index block = 0; block < graph.words; ++block) {
+      edges += std::bitset<64>(test.word(a, block)).count();
+    }
+  }
+  return static_cast<double>(edges) / (static_cast<double>(rows) * (n - 1));
+}
+
+// Transposes the 64 x 64 bit matrix whose row r is word r, column c its bit c.
+void transposeBits(std::uint64_t (&bits)[64]) {
+  std::uint64_t mask = 0x00000000FFFFFFFFu;
+  for (int j = 32; j != 0; j >>= 1, mask ^= mask << j) {
+    for (int k = 0; k < 64; k = ((k | j) + 1) & ~j) {
+      const std::uint64_t swap = ((bits[k] >> j) ^ bits[k | j]) & mask;
+      bits[k] ^= swap << j;
+      bits[k | j] ^= swap;
+    }
+  }
+}
+
+// The rows, by 64 x 64 tiles: each pair of blocks A < B is tested once, rows of A against B,
+// and its transpose is rows of B against A.
+void buildRows(ConsistencyGraph& graph, const PairTest& test) {
+  const int n = graph.vertices();
+  const int words = graph.words;
+  graph.rows.assign(static_cast<std::size_t>(n) * words, 0);
+  std::uint64_t tile[64];
+  for (int a_block = 0; a_block < words; ++a_block) {
+    for (int b_block = a_block; b_block < words; ++b_block) {
+      for (int k = 0; k < 64; ++k) {
+        const int a = 64 * a_block + k;
+        tile[k] = a < n ? test.word(a, b_block) : 0;
+        if (a < n) graph.rows[static_cast<std::size_t>(a) * words + b_block] = tile[k];
+      }
+      if (b_block == a_block) continue;
+      transposeBits(tile);
+      for (int k = 0; k < 64 && 64 * b_block + k < n; ++k) {
+        graph.rows[static_cast<std::size_t>(64 * b_block + k) * words + a_block] = tile[k];
+      }
+    }
+  }
+}
+
+}  // namespace
+
+bool isPlainPoint(const Correspondence& c) {
+  return c.type == PrimitiveType::kPoint && !c.information && c.weight > 0.0;
+}
+
+std::int64_t ConsistencyGraph::edges() const {
+  std::int64_t count = 0;
+  for (const std::uint64_t word : rows) count += popcount(word);
+  return count;
+}
+
+double ConsistencyGraph::density() const {
+  const double pairs = static_cast<double>(vertices()) * (vertices() - 1);
+  return pairs > 0.0 ? static_cast<double>(edges()) / pairs : 0.0;
+}
+
+ConsistencyGraph consistencyGraph(const std::vector<Correspondence>& correspondences,
+                                  const std::vector<double>& c2, double max_density) {
+  ConsistencyGraph graph = consistencyPoints(correspondences, c2);
+  if (graph.vertices() < 2) return graph;
+  const PairTest test(graph);
+  if (sampledDensity(graph, test) > max_density) return graph;
+  buildRows(graph, test);
+  return graph;
+}
+
+std::vector<int> verticesByDegree(const ConsistencyGraph& graph) {
+  std::vector<int> degree(graph.points.size(), 0);
+  for (int v = 0; v < graph.vertices(); ++v) {
+    for (int k = 0; k < graph.words; ++k) degree[v] += popcount(graph.row(v)[k]);
+  }
+  std::vector<int> order(graph.points.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return degree[a] > degree[b]; });
+  return order;
+}
+
+}  // namespace certreg

@@ -1,0 +1,53 @@
+#pragma once
+
+// The consistency graph of plain point-to-point correspondences: i ~ j when
+//   | ||x_i - x_j|| - ||y_i - y_j|| | <= c_i / sqrt(w_i) + c_j / sqrt(w_j),
+// which holds whenever both are inliers (r = sqrt(w) ||R x + t - y|| <= c), by the triangle
+// inequality, as rigid motions keep distances. Internal to the library.
+
+#include <Eigen/Core>
+#include <bitset>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "certreg/correspondence.hpp"
+
+namespace certreg {
+
+/// Whether a correspondence is a plain point-to-point one (no information matrix, weight > 0).
+bool isPlainPoint(const Correspondence& correspondence);
+
+/// The plain points and their consistency graph as bit rows: vertex a's row is `words` 64-bit
+/// words, bit b % 64 of word b / 64 set when a ~ b (never a ~ a); symmetric.
+struct ConsistencyGraph {
+  std::vector<std::size_t> points;  ///< vertex -> correspondence, ascending
+  Eigen::Matrix3Xd x, y;            ///< source and target points, a column a vertex
+  Eigen::VectorXd slack;            ///< c_i / sqrt(w_i): the bound on ||R x_i + t - y_i||
+  int words = 0;
+  std::vector<std::uint64_t> rows;  ///< empty when not built (consistencyGraph)
+
+  int vertices() const { return static_cast<int>(points.size()); }
+  const std::uint64_t* row(int v) const {
+    return rows.data() + static_cast<std::size_t>(v) * static_cast<std::size_t>(words);
+  }
+  std::int64_t edges() const;  ///< ordered pairs a ~ b, so twice the edges
+  double density() const;      ///< edges() over the n (n - 1) ordered pairs
+};
+
+inline bool hasEdge(const std::uint64_t* row, int w) { return (row[w / 64] >> (w % 64)) & 1u; }
+inline int popcount(std::uint64_t word) {
+  return static_cast<int>(std::bitset<64>(word).count());
+}
+
+/// The graph of the plain points among the correspondences (c2: each one's squared bound). Its
+/// rows are left empty when the density estimated from 32 evenly spaced rows is above
+/// max_density: building them costs as much as the rest of a robust solve, and dense graphs
+/// prune little.
+ConsistencyGraph consistencyGraph(const std::vector<Correspondence>& correspondences,
+                                  const std::vector<double>& c2, double max_density = 1.0);
+
+/// The vertices in decreasing order of degree (stable).
+std::vector<int> verticesByDegree(const ConsistencyGraph& graph);
+
+}  // namespace certreg
