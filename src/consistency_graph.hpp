@@ -36,9 +36,7 @@ struct ConsistencyGraph {
 };
 
 inline bool hasEdge(const std::uint64_t* row, int w) { return (row[w / 64] >> (w % 64)) & 1u; }
-inline int popcount(std::uint64_t word) {
-  return static_cast<int>(std::bitset<64>(word).count());
-}
+inline int popcount(std::uint64_t word) { return static_cast<int>(std::bitset<64>(word).count()); }
 
 /// The graph of the plain points among the correspondences (c2: each one's squared bound). Its
 /// rows are left empty when the density estimated from 32 evenly spaced rows is above

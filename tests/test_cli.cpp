@@ -352,6 +352,21 @@ std::string lastLine(const std::string& text) {
   return last;
 }
 
+// certreg lists the PCL commands and hands them, with their arguments, to certreg-pcl.
+TEST(CliIcp, PclCommandsAreListedAndHandedOver) {
+  const CliRun help = runCli("--help");
+  ASSERT_EQ(help.exit_code, 0) << help.err;
+  EXPECT_NE(help.out.find("icp "), std::string::npos) << help.out;
+  EXPECT_NE(help.out.find("scene "), std::string::npos) << help.out;
+  const CliRun icp_help = runCli("icp --help");
+  ASSERT_EQ(icp_help.exit_code, 0) << icp_help.err;
+  EXPECT_NE(icp_help.out.find("Usage: certreg icp"), std::string::npos) << icp_help.out;
+  EXPECT_NE(icp_help.out.find("--max-distance"), std::string::npos) << icp_help.out;
+  const CliRun missing = runCli("icp");
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.err.find("source is required"), std::string::npos) << missing.err;
+}
+
 TEST(CliIcp, DemoScansRegisterToTheKnownPoseWithCertifiedSteps) {
   const std::string data = CERTREG_PROJECT_DATA_DIR;
   const std::string output = testing::TempDir() + "moved.pcd";

@@ -15,9 +15,15 @@ Command addSolveCommand(CLI::App& app);
 Command addGenerateCommand(CLI::App& app);
 Command addEvalCommand(CLI::App& app);
 Command addSoakCommand(CLI::App& app);
-#ifdef CERTREG_HAVE_PCL
+
+/// The commands that need PCL run in the executable certreg-pcl, so that the others start
+/// without loading PCL and VTK; certreg hands them over with their arguments.
+inline constexpr const char* kPclExecutable = "certreg-pcl";
+inline constexpr const char* kIcpSummary =
+    "Register two clouds (PCD or PLY) with PCL's ICP and a certified step";
+inline constexpr const char* kSceneSummary =
+    "Write two partly overlapping scans of a building-like scene and their true pose";
 Command addIcpCommand(CLI::App& app);
 Command addSceneCommand(CLI::App& app);
-#endif
 
 }  // namespace certreg::app

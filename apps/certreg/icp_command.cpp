@@ -333,8 +333,7 @@ int runIcp(const IcpOptions& options) {
 
 Command addIcpCommand(CLI::App& app) {
   auto options = std::make_shared<IcpOptions>();
-  CLI::App* command = app.add_subcommand(
-      "icp", "Register two clouds (PCD or PLY) with PCL's ICP and a certified step");
+  CLI::App* command = app.add_subcommand("icp", kIcpSummary);
   command->add_option("source", options->source, "Cloud to move")->required();
   command->add_option("target", options->target, "Cloud to align to")->required();
   command->add_option("--metric", options->metric, "Distance to the target")

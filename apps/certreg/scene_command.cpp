@@ -82,8 +82,7 @@ int runScene(const SceneOptions& options) {
 
 Command addSceneCommand(CLI::App& app) {
   auto options = std::make_shared<SceneOptions>();
-  CLI::App* command = app.add_subcommand(
-      "scene", "Write two partly overlapping scans of a building-like scene and their true pose");
+  CLI::App* command = app.add_subcommand("scene", kSceneSummary);
   command
       ->add_option("--layout", options->layout,
                    "blocks: an open square with boxes and poles; street: two continuous "
