@@ -158,9 +158,10 @@ void outlierRates(benchmark::internal::Benchmark* benchmark) {
   for (int rate : {0, 20, 50, 80, 90, 95, 99}) benchmark->Arg(rate);
 }
 
-void runCertreg(benchmark::State& state, PrimitiveType type) {
+void runCertreg(benchmark::State& state, PrimitiveType type, double anchor_bound = 0.0) {
   RobustSettings settings;
   settings.noise_bound = kNoiseBound;
+  settings.anchor_bound = anchor_bound;
   RobustRegistration robust(settings);
   runProblems(state, type, [&](const Problem& problem) {
     return robust.solve(problem.correspondences).R_target_source;
@@ -264,9 +265,16 @@ void BM_Robust_TEASER(benchmark::State& state) {
 BENCHMARK(BM_Robust_TEASER)->Apply(outlierRates);
 #endif
 
-// Point-to-plane correspondences (normals from the mesh), where TEASER++ has no answer.
+// Point-to-plane correspondences (normals from the mesh, each plane through its target point),
+// where TEASER++ has no answer: GNC alone, and with the planes' points as anchors in the pruning
+// (anchor bound = noise bound, as the target points carry the same noise).
 void BM_RobustPlanes_certreg(benchmark::State& state) { runCertreg(state, PrimitiveType::kPlane); }
 BENCHMARK(BM_RobustPlanes_certreg)->Apply(outlierRates);
+
+void BM_RobustPlanes_certregAnchored(benchmark::State& state) {
+  runCertreg(state, PrimitiveType::kPlane, kNoiseBound);
+}
+BENCHMARK(BM_RobustPlanes_certregAnchored)->Apply(outlierRates);
 
 }  // namespace
 

@@ -56,12 +56,12 @@ class PairTest {
   Eigen::Matrix<double, 7, Eigen::Dynamic, Eigen::RowMajor> data_;
 };
 
-// The plain points of the correspondences, without their graph.
+// The vertices of the correspondences, without their graph.
 ConsistencyGraph consistencyPoints(const std::vector<Correspondence>& correspondences,
-                                   const std::vector<double>& c2) {
+                                   const std::vector<double>& c2, const GraphSettings& settings) {
   ConsistencyGraph graph;
   for (std::size_t i = 0; i < correspondences.size(); ++i) {
-    if (isPlainPoint(correspondences[i])) graph.points.push_back(i);
+    if (isGraphVertex(correspondences[i], settings)) graph.points.push_back(i);
   }
   const auto n = static_cast<Eigen::Index>(graph.points.size());
   graph.x.resize(3, n);
@@ -71,7 +71,8 @@ ConsistencyGraph consistencyPoints(const std::vector<Correspondence>& correspond
     const std::size_t i = graph.points[static_cast<std::size_t>(a)];
     graph.x.col(a) = correspondences[i].source_point;
     graph.y.col(a) = correspondences[i].target_point;
-    graph.slack(a) = std::sqrt(c2[i] / correspondences[i].weight);
+    graph.slack(a) = isPlainPoint(correspondences[i]) ? std::sqrt(c2[i] / correspondences[i].weight)
+                                                      : settings.anchor_bound;
   }
   graph.words = static_cast<int>((n + 63) / 64);
   return graph;
@@ -133,6 +134,11 @@ bool isPlainPoint(const Correspondence& c) {
   return c.type == PrimitiveType::kPoint && !c.information && c.weight > 0.0;
 }
 
+bool isGraphVertex(const Correspondence& c, const GraphSettings& settings) {
+  return isPlainPoint(c) ||
+         (settings.anchor_bound > 0.0 && c.type != PrimitiveType::kPoint && c.weight > 0.0);
+}
+
 std::int64_t ConsistencyGraph::edges() const {
   std::int64_t count = 0;
   for (const std::uint64_t word : rows) count += popcount(word);
@@ -145,11 +151,11 @@ double ConsistencyGraph::density() const {
 }
 
 ConsistencyGraph consistencyGraph(const std::vector<Correspondence>& correspondences,
-                                  const std::vector<double>& c2, double max_density) {
-  ConsistencyGraph graph = consistencyPoints(correspondences, c2);
+                                  const std::vector<double>& c2, const GraphSettings& settings) {
+  ConsistencyGraph graph = consistencyPoints(correspondences, c2, settings);
   if (graph.vertices() < 2) return graph;
   const PairTest test(graph);
-  if (sampledDensity(graph, test) > max_density) return graph;
+  if (sampledDensity(graph, test) > settings.max_density) return graph;
   buildRows(graph, test);
   return graph;
 }

@@ -1,6 +1,6 @@
 #pragma once
 
-// The consistency graph of plain point-to-point correspondences: i ~ j when
+// The consistency graph of point-to-point correspondences: i ~ j when
 //   | ||x_i - x_j|| - ||y_i - y_j|| | <= c_i / sqrt(w_i) + c_j / sqrt(w_j),
 // which holds whenever both are inliers (r = sqrt(w) ||R x + t - y|| <= c), by the triangle
 // inequality, as rigid motions keep distances. Internal to the library.
@@ -18,12 +18,29 @@ namespace certreg {
 /// Whether a correspondence is a plain point-to-point one (no information matrix, weight > 0).
 bool isPlainPoint(const Correspondence& correspondence);
 
+/// Which correspondences are the graph's vertices, and when its rows are built.
+struct GraphSettings {
+  /// When positive, point-to-line and point-to-plane correspondences (weight > 0) join the plain
+  /// points with their target point (the anchor) and this bound on ||R x + t - anchor||: true
+  /// when the line or plane was fitted around the point matched to x.
+  double anchor_bound = 0.0;
+  /// The rows are left empty when the density estimated from 32 evenly spaced rows is above
+  /// this: building them costs as much as the rest of a robust solve, and dense graphs prune
+  /// little.
+  double max_density = 1.0;
+};
+
+/// Whether a correspondence is a vertex of the graph under these settings.
+bool isGraphVertex(const Correspondence& correspondence, const GraphSettings& settings);
+
 /// The plain points and their consistency graph as bit rows: vertex a's row is `words` 64-bit
 /// words, bit b % 64 of word b / 64 set when a ~ b (never a ~ a); symmetric.
 struct ConsistencyGraph {
   std::vector<std::size_t> points;  ///< vertex -> correspondence, ascending
   Eigen::Matrix3Xd x, y;            ///< source and target points, a column a vertex
-  Eigen::VectorXd slack;            ///< c_i / sqrt(w_i): the bound on ||R x_i + t - y_i||
+  /// The bound on ||R x_i + t - y_i||: c_i / sqrt(w_i) for plain points, the anchor bound for
+  /// lines and planes.
+  Eigen::VectorXd slack;
   int words = 0;
   std::vector<std::uint64_t> rows;  ///< empty when not built (consistencyGraph)
 
@@ -38,12 +55,10 @@ struct ConsistencyGraph {
 inline bool hasEdge(const std::uint64_t* row, int w) { return (row[w / 64] >> (w % 64)) & 1u; }
 inline int popcount(std::uint64_t word) { return static_cast<int>(std::bitset<64>(word).count()); }
 
-/// The graph of the plain points among the correspondences (c2: each one's squared bound). Its
-/// rows are left empty when the density estimated from 32 evenly spaced rows is above
-/// max_density: building them costs as much as the rest of a robust solve, and dense graphs
-/// prune little.
+/// The graph of the vertices among the correspondences (c2: each one's squared bound).
 ConsistencyGraph consistencyGraph(const std::vector<Correspondence>& correspondences,
-                                  const std::vector<double>& c2, double max_density = 1.0);
+                                  const std::vector<double>& c2,
+                                  const GraphSettings& settings = {});
 
 /// The vertices in decreasing order of degree (stable).
 std::vector<int> verticesByDegree(const ConsistencyGraph& graph);

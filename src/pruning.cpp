@@ -279,20 +279,20 @@ std::vector<std::size_t> consistentPoints(const std::vector<Correspondence>& cor
 #ifndef CERTREG_HAVE_CLIQUER
 std::vector<std::size_t> consensusPoints(const std::vector<Correspondence>& /*correspondences*/,
                                          const std::vector<double>& /*c2*/,
-                                         const CliqueSearchLimits& /*limits*/) {
+                                         const CliqueSearchSettings& /*settings*/) {
   return {};
 }
 #else
 std::vector<std::size_t> consensusPoints(const std::vector<Correspondence>& correspondences,
                                          const std::vector<double>& c2,
-                                         const CliqueSearchLimits& limits) {
+                                         const CliqueSearchSettings& settings) {
   const auto start = std::chrono::steady_clock::now();
-  const ConsistencyGraph graph = consistencyGraph(correspondences, c2, limits.max_density);
-  if (graph.vertices() < 3 || graph.rows.empty() || graph.density() > limits.max_density) {
+  const ConsistencyGraph graph = consistencyGraph(correspondences, c2, settings.graph);
+  if (graph.vertices() < 3 || graph.rows.empty() || graph.density() > settings.graph.max_density) {
     return {};
   }
   const auto seconds_left = [&] {
-    return limits.seconds -
+    return settings.seconds -
            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   };
   ConsensusScore score(graph);

@@ -13,10 +13,10 @@
 
 namespace certreg {
 
-/// Bounds on consensusPoints' work (RobustSettings has their meaning).
-struct CliqueSearchLimits {
+/// consensusPoints' vertices and bounds on its work (RobustSettings has their meaning).
+struct CliqueSearchSettings {
+  GraphSettings graph;
   double seconds = std::numeric_limits<double>::infinity();
-  double max_density = 1.0;
 };
 
 /// Whether the library was built with Cliquer (CERTREG_WITH_CLIQUER); without it
@@ -32,13 +32,13 @@ bool haveCliqueSearch();
 std::vector<std::size_t> consistentPoints(const std::vector<Correspondence>& correspondences,
                                           const std::vector<double>& c2);
 
-/// The consensus set (the plain points within their bound) of the best rigid fit to a clique
-/// of the consistency graph. A maximum clique need not be rigid: pairwise distances can agree by
-/// chance among many outliers, and when inliers are few such cliques outgrow theirs (at 99%
-/// outliers of 1000, cliques of 14 to 16 against 10 inliers). So cliques are scored by the
-/// truncated least-squares cost of their fit (Umeyama), refitted once on its consensus: the
-/// consensus counted, ties broken by the residuals. In order, until the best consensus holds at
-/// least 0.9 of the largest clique scored (it is rigid):
+/// The consensus set (the vertices within their bound) of the best rigid fit to a clique of the
+/// consistency graph (settings.graph says which correspondences are its vertices). A maximum clique
+/// need not be rigid: pairwise distances can agree by chance among many outliers, and when inliers
+/// are few such cliques outgrow theirs (at 99% outliers of 1000, cliques of 14 to 16 against 10
+/// inliers). So cliques are scored by the truncated least-squares cost of their fit (Umeyama),
+/// refitted once on its consensus: the consensus counted, ties broken by the residuals. In order,
+/// until the best consensus holds at least 0.9 of the largest clique scored (it is rigid):
 ///  1. a maximum clique through a seed: of the 64 vertices of highest degree, the 8 adjacent to
 ///     most of the others (the inliers among them are a clique), and of those the one with the
 ///     largest greedy clique. Only the core of its neighbours that can hold a clique larger than
@@ -47,10 +47,10 @@ std::vector<std::size_t> consistentPoints(const std::vector<Correspondence>& cor
 ///  2. a maximum clique of the whole graph;
 ///  3. for each vertex, a maximum clique of it with its later neighbours (the largest clique it is
 ///     the first vertex of), unless those neighbours are too few to beat the best consensus.
-/// Ascending; empty as consistentPoints, and when the graph is denser than limits.max_density.
-/// After limits.seconds, the best so far.
+/// Ascending; empty as consistentPoints, and when the graph is denser than
+/// settings.graph.max_density. After settings.seconds, the best so far.
 std::vector<std::size_t> consensusPoints(const std::vector<Correspondence>& correspondences,
                                          const std::vector<double>& c2,
-                                         const CliqueSearchLimits& limits);
+                                         const CliqueSearchSettings& settings);
 
 }  // namespace certreg

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <string>
 #include <utility>
@@ -51,6 +52,9 @@ std::string settingsError(const RobustSettings& settings, std::size_t count) {
     return "mu_factor must be a finite number above 1";
   }
   if (settings.max_iterations < 0) return "max_iterations must not be negative";
+  if (!(settings.anchor_bound >= 0.0) || !std::isfinite(settings.anchor_bound)) {
+    return "anchor_bound must be a finite number, 0 or more";
+  }
   if (!(settings.clique_search_seconds >= 0.0)) {
     return "clique_search_seconds must not be negative";
   }
@@ -76,6 +80,23 @@ void squaredResiduals(const std::vector<Correspondence>& correspondences, const 
                       const Eigen::Vector3d& t, std::vector<double>& r2) {
   for (std::size_t i = 0; i < correspondences.size(); ++i) {
     r2[i] = squaredDistance(correspondences[i], R, t);
+  }
+}
+
+// The squared residuals that decide inliers and the TLS cost: with an anchor bound, a line or
+// plane whose anchor is farther than it from R x + t is an outlier whatever its distance
+// (infinite residual).
+void selectionResiduals(const std::vector<Correspondence>& correspondences,
+                        const Eigen::Matrix3d& R, const Eigen::Vector3d& t, double anchor_bound,
+                        std::vector<double>& r2) {
+  squaredResiduals(correspondences, R, t, r2);
+  if (!(anchor_bound > 0.0)) return;
+  for (std::size_t i = 0; i < correspondences.size(); ++i) {
+    const Correspondence& c = correspondences[i];
+    if (c.type == PrimitiveType::kPoint) continue;
+    if ((R * c.source_point + t - c.target_point).squaredNorm() > anchor_bound * anchor_bound) {
+      r2[i] = std::numeric_limits<double>::infinity();
+    }
   }
 }
 
@@ -137,7 +158,7 @@ RobustResult RobustRegistration::certifyInliers(const std::vector<Correspondence
   const std::size_t count = correspondences.size();
   RobustResult result;
   std::vector<double> r2(count);
-  squaredResiduals(correspondences, pose.R, pose.t, r2);
+  selectionResiduals(correspondences, pose.R, pose.t, settings_.anchor_bound, r2);
   std::vector<std::size_t> inliers;
   for (std::size_t i = 0; i < count; ++i) {
     if (r2[i] <= c2[i]) inliers.push_back(i);
@@ -150,7 +171,7 @@ RobustResult RobustRegistration::certifyInliers(const std::vector<Correspondence
     result.inliers = inliers;
     if (result.inlier_result.status == RegistrationStatus::kInvalidInput) break;
     pose = {result.inlier_result.R_target_source, result.inlier_result.t_target_source};
-    squaredResiduals(correspondences, pose.R, pose.t, r2);
+    selectionResiduals(correspondences, pose.R, pose.t, settings_.anchor_bound, r2);
     std::vector<std::size_t> reselected;
     for (std::size_t i = 0; i < count; ++i) {
       if (r2[i] <= c2[i]) reselected.push_back(i);
@@ -160,7 +181,7 @@ RobustResult RobustRegistration::certifyInliers(const std::vector<Correspondence
   }
   result.R_target_source = pose.R;
   result.t_target_source = pose.t;
-  squaredResiduals(correspondences, pose.R, pose.t, r2);
+  selectionResiduals(correspondences, pose.R, pose.t, settings_.anchor_bound, r2);
   result.tls_cost = 0.0;
   for (std::size_t i = 0; i < count; ++i) result.tls_cost += std::min(r2[i], c2[i]);
   if (result.inlier_result.status == RegistrationStatus::kInvalidInput) {
@@ -204,7 +225,7 @@ RobustResult RobustRegistration::solve(const std::vector<Correspondence>& corres
     c2[i] = c * c;
   }
 
-  // Candidate poses: GNC on the plain points of the best-consensus clique with every other
+  // Candidate poses: GNC on the graph's vertices in the best-consensus clique with every other
   // correspondence, and GNC on every correspondence when there is no clique candidate (or as a
   // cross-check); the candidate whose certified inlier fit has the lowest TLS cost over every
   // correspondence (the global consensus) is the answer.
@@ -215,11 +236,14 @@ RobustResult RobustRegistration::solve(const std::vector<Correspondence>& corres
     if (!best || candidate.tls_cost < best->tls_cost) best = std::move(candidate);
   };
   if (settings_.clique_pruning) {
-    const std::vector<std::size_t> clique = consensusPoints(
-        correspondences, c2, {settings_.clique_search_seconds, settings_.max_graph_density});
+    const GraphSettings graph{settings_.anchor_bound, settings_.max_graph_density};
+    const std::vector<std::size_t> clique =
+        consensusPoints(correspondences, c2, {graph, settings_.clique_search_seconds});
     if (!clique.empty()) {
       std::vector<char> kept(count, 1);
-      for (std::size_t i = 0; i < count; ++i) kept[i] = isPlainPoint(correspondences[i]) ? 0 : 1;
+      for (std::size_t i = 0; i < count; ++i) {
+        kept[i] = isGraphVertex(correspondences[i], graph) ? 0 : 1;
+      }
       for (const std::size_t i : clique) kept[i] = 1;
       std::vector<Correspondence> pruned;
       std::vector<double> pruned_c2;

@@ -196,6 +196,7 @@ TEST(Cli, RobustSolveFindsTheGeneratedInliers) {
   EXPECT_EQ(result["inliers"].get<std::vector<std::size_t>>(), expected);
   EXPECT_GE(result["tls_cost"].get<double>(), result["cost"].get<double>());
   EXPECT_EQ(result["noise_bound"].get<double>(), 0.06);
+  EXPECT_EQ(result["anchor_bound"].get<double>(), 0.0);
   const auto rotationOf = [](const nlohmann::json& json) {
     Eigen::Matrix3d R;
     for (int i = 0; i < 3; ++i) {
@@ -209,10 +210,12 @@ TEST(Cli, RobustSolveFindsTheGeneratedInliers) {
             2.0 * M_PI / 180.0);
 }
 
-TEST(Cli, RobustSolveNeedsAPositiveFiniteNoiseBound) {
+TEST(Cli, RobustSolveNeedsAPositiveFiniteNoiseBoundAndAFiniteAnchorBound) {
   const std::string path = writeTemp("robust_options.txt", "point 0 0 0 1 1 1\n");
   for (const char* options : {"--robust", "--noise-bound 0.1", "--robust --noise-bound 0",
-                              "--robust --noise-bound nan", "--robust --noise-bound -1"}) {
+                              "--robust --noise-bound nan", "--robust --noise-bound -1",
+                              "--anchor-bound 0.1", "--robust --noise-bound 0.1 --anchor-bound -1",
+                              "--robust --noise-bound 0.1 --anchor-bound inf"}) {
     const CliRun run = runCli(std::string("solve ") + options + " " + path);
     EXPECT_EQ(run.exit_code, 2) << options << ": " << run.err;
   }

@@ -149,7 +149,7 @@ TEST(ConsistencyGraph, RowsAreThePairwiseDistanceTest) {
   EXPECT_GT(edges, 0);
   EXPECT_LT(graph.density(), 1.0);
   // Too dense for a bound below its density: the rows are not built.
-  EXPECT_TRUE(consistencyGraph(correspondences, c2, 0.0).rows.empty());
+  EXPECT_TRUE(consistencyGraph(correspondences, c2, {0.0, 0.0}).rows.empty());
 }
 
 // The clique of consistentPoints against brute force over every subset of a small graph: a
@@ -245,10 +245,10 @@ TEST(Pruning, ConsensusOfRigidFitsBeatsALargerMirroredClique) {
     EXPECT_GE(largest.size(), 12u);
     EXPECT_EQ(mirrored, 12u);
     const double forever = std::numeric_limits<double>::infinity();
-    EXPECT_EQ(consensusPoints(problem.correspondences, c2, {forever, 1.0}), rigid);
+    EXPECT_EQ(consensusPoints(problem.correspondences, c2, {{0.0, 1.0}, forever}), rigid);
     // The limits stop the search.
-    EXPECT_TRUE(consensusPoints(problem.correspondences, c2, {0.0, 1.0}).empty());
-    EXPECT_TRUE(consensusPoints(problem.correspondences, c2, {forever, 0.0}).empty());
+    EXPECT_TRUE(consensusPoints(problem.correspondences, c2, {{0.0, 1.0}, 0.0}).empty());
+    EXPECT_TRUE(consensusPoints(problem.correspondences, c2, {{0.0, 0.0}, forever}).empty());
   }
 }
 
@@ -315,6 +315,53 @@ TEST(RobustRegistration, TooFewInliersAreDegenerateNeverCertified) {
       << result.reason;
 }
 
+// Point-to-plane correspondences as feature matches give them: each plane through the matched
+// point (noise sigma 0.01 per axis), 9 of 10 matches wrong (a random point, a random normal).
+// Without anchors GNC alone has nothing to hold on to; with them the pruning finds the inliers.
+TEST(RobustRegistration, PlanesWithNineTenthsOutliersThroughTheirAnchors) {
+  std::mt19937_64 rng(111);
+  std::uniform_real_distribution<double> cube(-1.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  const double bound = 0.05;
+  RobustSettings settings = boundOf(bound);
+  settings.anchor_bound = bound;
+  RobustRegistration robust(settings);
+  for (int trial = 0; trial < 5; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const Eigen::Matrix3d R = randomRotation(rng);
+    const Eigen::Vector3d t(cube(rng), cube(rng), cube(rng));
+    std::vector<Correspondence> correspondences;
+    std::vector<std::size_t> true_inliers;
+    for (std::size_t i = 0; i < 400; ++i) {
+      const Eigen::Vector3d x(cube(rng), cube(rng), cube(rng));
+      const Eigen::Vector3d n = Eigen::Vector3d(noise(rng), noise(rng), noise(rng)).normalized();
+      if (i % 10 == 0) {
+        const Eigen::Vector3d y = R * x + t + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+        correspondences.push_back(Correspondence::pointToPlane(x, y, n));
+        true_inliers.push_back(i);
+      } else {
+        correspondences.push_back(
+            Correspondence::pointToPlane(x, Eigen::Vector3d(cube(rng), cube(rng), cube(rng)), n));
+      }
+    }
+    const RobustResult result = robust.solve(correspondences);
+    ASSERT_EQ(result.status, RegistrationStatus::kCertified) << result.reason;
+    EXPECT_LE(geodesicAngle(result.R_target_source, R), 2.0 * kDegree);
+    std::size_t found = 0;
+    for (const std::size_t i : result.inliers) {
+      found += i % 10 == 0 ? 1 : 0;
+      // Every inlier is within the bound of its plane and of its anchor.
+      const Correspondence& c = correspondences[i];
+      EXPECT_LE(squaredDistance(c, result.R_target_source, result.t_target_source), bound * bound);
+      EXPECT_LE((result.R_target_source * c.source_point + result.t_target_source - c.target_point)
+                    .norm(),
+                bound);
+    }
+    EXPECT_GE(found, true_inliers.size() * 9 / 10);
+    EXPECT_LE(result.inliers.size() - found, 4u);
+  }
+}
+
 TEST(RobustRegistration, RejectsBadSettingsAndInput) {
   std::mt19937_64 rng(106);
   const std::vector<Correspondence> valid =
@@ -339,6 +386,12 @@ TEST(RobustRegistration, RejectsBadSettingsAndInput) {
   flat.mu_factor = 1.0;
   EXPECT_EQ(RobustRegistration(flat).solve(valid).reason,
             "mu_factor must be a finite number above 1");
+  for (const double anchor_bound : {-1.0, nan, inf}) {
+    RobustSettings bad_anchor = boundOf(0.1);
+    bad_anchor.anchor_bound = anchor_bound;
+    EXPECT_EQ(RobustRegistration(bad_anchor).solve(valid).reason,
+              "anchor_bound must be a finite number, 0 or more");
+  }
   RobustSettings no_time = boundOf(0.1);
   no_time.clique_search_seconds = nan;
   EXPECT_EQ(RobustRegistration(no_time).solve(valid).reason,

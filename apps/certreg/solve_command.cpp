@@ -23,7 +23,8 @@ struct SolveOptions {
   RelaxationType relaxation = RelaxationType::kStrengthened;
   bool json = false;
   bool robust = false;
-  double noise_bound = 0.0;  // with robust
+  double noise_bound = 0.0;   // with robust
+  double anchor_bound = 0.0;  // with robust
 };
 
 nlohmann::json toJson(const std::string& file, const RegistrationResult& result) {
@@ -65,6 +66,7 @@ int runSolve(const SolveOptions& options) {
   Registration registration(settings);
   RobustSettings robust_settings;
   robust_settings.noise_bound = options.noise_bound;
+  robust_settings.anchor_bound = options.anchor_bound;
   robust_settings.registration = settings;
   RobustRegistration robust_registration(robust_settings);
   int exit_code = 0;
@@ -104,6 +106,7 @@ int runSolve(const SolveOptions& options) {
         out["tls_cost"] = robust.tls_cost;
         out["gnc_iterations"] = robust.gnc_iterations;
         out["noise_bound"] = options.noise_bound;
+        out["anchor_bound"] = options.anchor_bound;
       }
       if (!error.empty()) out["error"] = error;
       std::cout << jsonLine(out) << "\n";
@@ -135,6 +138,12 @@ Command addSolveCommand(CLI::App& app) {
       ->add_option("--noise-bound", options->noise_bound,
                    "Largest residual of an inlier, in the data's units (with --robust)")
       ->check(positiveFinite())
+      ->needs(robust);
+  command
+      ->add_option("--anchor-bound", options->anchor_bound,
+                   "Lines and planes join the pruning with their point, which an inlier's lies "
+                   "within this of (with --robust; 0, the default: they do not)")
+      ->check(nonNegativeFinite())
       ->needs(robust);
   robust->needs(command->get_option("--noise-bound"));
   return {command, [options] { return runSolve(*options); }};

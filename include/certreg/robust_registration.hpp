@@ -39,6 +39,14 @@ struct RobustSettings {
   /// rigid fit to a clique of their pairwise distance consistency graph (Cliquer) go to GNC with
   /// every other correspondence (src/pruning.hpp).
   bool clique_pruning = true;
+  /// When positive, point-to-line and point-to-plane correspondences join the pruning with
+  /// their target point as an anchor, which must lie within this distance of R x + t for an
+  /// inlier: true when the line or plane was fitted around the point matched to x (ICP's
+  /// neighbours, feature matches), with the matching's noise bound. A line or plane whose anchor
+  /// is farther is then an outlier, whatever its distance. Without it only the plain
+  /// points are pruned, and lines and planes rely on GNC alone (on the bunny benchmark planes
+  /// then fail from 80% outliers; with the anchors, 20/20 at every rate up to 99%).
+  double anchor_bound = 0.0;
   /// GNC on all correspondences runs when there is no clique candidate (too few plain points, a
   /// graph denser than max_graph_density) or its inliers are degenerate; with cross_check, always,
   /// and the candidate whose certified inlier fit has the lower TLS cost over all
