@@ -22,10 +22,11 @@ target_link_libraries(certreg_app PRIVATE certreg::tools certreg_evaluation cert
   nlohmann_json::nlohmann_json certreg_warnings)
 set(certreg_executables certreg_app)
 if(CERTREG_BUILD_PCL)
-  # certreg icp and certreg scene run in certreg-pcl (commands.hpp), so that the other commands
+  # certreg icp, align and scene run in certreg-pcl (commands.hpp), so that the other commands
   # start without loading PCL and VTK.
   find_package(PCL 1.10 REQUIRED COMPONENTS io features filters)
   add_executable(certreg_pcl_app certreg/pcl_main.cpp certreg/icp_command.cpp
+    certreg/align_command.cpp
     certreg/scene_command.cpp certreg/cloud_io.cpp certreg/certificate_json.cpp)
   set_target_properties(certreg_pcl_app PROPERTIES OUTPUT_NAME certreg-pcl)
   target_link_libraries(certreg_pcl_app PRIVATE certreg::pcl certreg::tools certreg_cli

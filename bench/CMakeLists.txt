@@ -48,3 +48,20 @@ if(CERTREG_BUILD_PCL)
   # GCC 12 reports false array-bounds positives in Eigen's SSE loads inside PCL's SVD estimator.
   target_compile_options(certreg_pcl_bench PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>)
 endif()
+
+# Global registration of realistic pairs made from the shared bunny mesh and scans: certreg align
+# (the whole process) against PCL's SampleConsensusPrerejective; bench/open3d_align.py runs
+# Open3D on the pairs it writes.
+if(CERTREG_BUILD_PCL AND CERTREG_BUILD_APPS)
+  find_package(PCL 1.10 REQUIRED COMPONENTS io features filters registration)
+  add_executable(certreg_align_bench align_bench.cpp)
+  target_link_libraries(certreg_align_bench PRIVATE certreg::tools benchmark::benchmark pcl_io
+    pcl_features pcl_filters pcl_registration certreg_warnings)
+  target_compile_definitions(certreg_align_bench PRIVATE
+    CERTREG_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+    CERTREG_CLI="$<TARGET_FILE:certreg_app>")
+  # GCC 12 reports false array-bounds positives in Eigen's SSE loads inside PCL's SVD estimator.
+  target_compile_options(certreg_align_bench PRIVATE
+    $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>)
+  add_dependencies(certreg_align_bench certreg_app)
+endif()

@@ -370,6 +370,50 @@ TEST(CliIcp, PclCommandsAreListedAndHandedOver) {
   EXPECT_NE(missing.err.find("source is required"), std::string::npos) << missing.err;
 }
 
+// align with default settings on two scans of the blocks scene 120 degrees apart (no initial
+// guess): the known pose within 2 degrees and 2% of the size, a rigid 4x4, each stage timed.
+TEST(CliAlign, ScansFarApartRegisterToTheKnownPoseWithoutAGuess) {
+  const std::string prefix = testing::TempDir() + "align_scene";
+  ASSERT_EQ(runCli("scene --rotation 120 --seed 4 -o " + prefix).exit_code, 0);
+  const CliRun run = runCli("align " + prefix + "_source.pcd " + prefix + "_target.pcd --truth " +
+                            prefix + "_pose.txt --json");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  for (const char* stage :
+       {"load", "downsample", "normals", "features", "matching", "robust", "icp"}) {
+    EXPECT_NE(("\n" + run.out).find(std::string("\n") + stage + " "), std::string::npos) << stage;
+  }
+  const nlohmann::json result = nlohmann::json::parse(lastLine(run.out));
+  EXPECT_TRUE(result["converged"].get<bool>());
+  EXPECT_LE(result["rotation_error_deg"].get<double>(), 2.0);
+  EXPECT_LE(result["translation_error"].get<double>(), 0.02 * 31.0);  // the scene's diagonal
+  Eigen::Matrix4d T;
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) T(i, j) = result["transformation"][i][j].get<double>();
+  }
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  EXPECT_LE((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_GT(R.determinant(), 0.0);
+  EXPECT_EQ(T.row(3), Eigen::RowVector4d(0.0, 0.0, 0.0, 1.0));
+  EXPECT_GE(result["inliers"].get<int>(), 3);
+  EXPECT_GE(result["correspondences"].get<int>(), result["inliers"].get<int>());
+  EXPECT_EQ(result["robust_certificate"]["status"], "certified");
+  EXPECT_EQ(result["final_certificate"]["status"], "certified");
+  EXPECT_EQ(result["stage_times_ms"].size(), 7u);
+}
+
+TEST(CliAlign, MissingCloudsAndBadOptionsAreErrors) {
+  const std::string data = CERTREG_PROJECT_DATA_DIR;
+  CliRun run = runCli("align " + data + "/scene_source.pcd /nonexistent/target.pcd");
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("/nonexistent/target.pcd: "), std::string::npos) << run.err;
+  const std::string clouds = "align " + data + "/scene_source.pcd " + data + "/scene_target.pcd ";
+  for (const char* options : {"--voxel 0", "--voxel nan", "--noise-bound -1", "--matching best",
+                              "--k 0", "--icp-iterations -1"}) {
+    run = runCli(clouds + options);
+    EXPECT_EQ(run.exit_code, 2) << options << ": " << run.err;
+  }
+}
+
 TEST(CliIcp, DemoScansRegisterToTheKnownPoseWithCertifiedSteps) {
   const std::string data = CERTREG_PROJECT_DATA_DIR;
   const std::string output = testing::TempDir() + "moved.pcd";

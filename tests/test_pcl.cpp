@@ -9,12 +9,14 @@
 #include <pcl/registration/transformation_estimation_svd.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
 #include <random>
 #include <thread>
 
+#include "certreg/pcl/feature_registration.hpp"
 #include "certreg/pcl/primitives.hpp"
 #include "certreg/pcl/transformation_estimation_certified.hpp"
 #include "certreg/so3.hpp"
@@ -609,6 +611,83 @@ TEST(PclEstimator, OrganisedCloudWithHolesIsRegisteredFromItsFinitePoints) {
   EXPECT_EQ(estimator.lastSkippedCount(), 300u);
   EXPECT_TRUE(estimator.lastCertificate().certified());
   EXPECT_LE(rotationError(T, truth), 1e-6);
+}
+
+using Features = pcl::PointCloud<pcl::FPFHSignature33>;
+
+// Features that identify points: random histograms, the target's a copy of the source's with
+// four fifths of them permuted among their points, so that mutual matching gives the true
+// match for one point in five and a wrong one for the rest. Source: 300 points in a cube;
+// target: the source moved by 150 degrees (no guess) with noise sigma 0.002.
+TEST(PclFeatureRegistration, IdentifyingFeaturesWithFourFifthsWrongGiveThePose) {
+  std::mt19937_64 rng(120);
+  std::uniform_real_distribution<float> cube(-1.0f, 1.0f), unit(0.0f, 1.0f);
+  std::normal_distribution<float> noise(0.0f, 0.002f);
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(150.0 * M_PI / 180.0, Eigen::Vector3d(1.0, 2.0, -0.5).normalized())
+          .toRotationMatrix();
+  const Eigen::Vector3d t(0.3, -0.7, 1.1);
+  auto source = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  auto target = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  auto source_features = std::make_shared<Features>();
+  for (int i = 0; i < 300; ++i) {
+    const pcl::PointXYZ x(cube(rng), cube(rng), cube(rng));
+    const Eigen::Vector3f y = (R * x.getVector3fMap().cast<double>() + t).cast<float>() +
+                              Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
+    source->push_back(x);
+    target->push_back(pcl::PointXYZ(y.x(), y.y(), y.z()));
+    pcl::FPFHSignature33 feature;
+    for (float& bin : feature.histogram) bin = unit(rng);
+    source_features->push_back(feature);
+  }
+  auto target_features = std::make_shared<Features>(*source_features);
+  std::vector<std::size_t> wrong;
+  for (std::size_t i = 0; i < 300; ++i) {
+    if (i % 5 != 0) wrong.push_back(i);
+  }
+  std::vector<std::size_t> shuffled = wrong;
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  for (std::size_t k = 0; k < wrong.size(); ++k) {
+    (*target_features)[wrong[k]] = (*source_features)[shuffled[k]];
+  }
+  FeatureRegistration<pcl::PointXYZ, pcl::PointXYZ, pcl::FPFHSignature33> registration;
+  registration.setInputSource(source);
+  registration.setInputTarget(target);
+  registration.setSourceFeatures(source_features);
+  registration.setTargetFeatures(target_features);
+  registration.setNoiseBound(0.02);
+  pcl::PointCloud<pcl::PointXYZ> aligned;
+  registration.align(aligned);
+  ASSERT_TRUE(registration.hasConverged()) << registration.lastReason();
+  EXPECT_EQ(registration.lastMatchCount(), 300u);
+  const RobustResult& robust = registration.lastRobustResult();
+  EXPECT_EQ(robust.status, RegistrationStatus::kCertified);
+  EXPECT_GE(robust.inliers.size(), 60u);
+  EXPECT_LE(robust.inliers.size(), 62u);  // a wrong match may fall within the bound
+  const Eigen::Matrix4d T = registration.lastTransformation();
+  EXPECT_LE(geodesicAngle(T.topLeftCorner<3, 3>(), R), 0.2 * test::kDegree);
+  EXPECT_LE((T.topRightCorner<3, 1>() - t).norm(), 0.01);
+  EXPECT_TRUE(registration.getFinalTransformation().isApprox(T.cast<float>()));
+  // With the certified ICP after it: the same pose, the last step certified.
+  registration.setRefinement(20, 0.05);
+  registration.align(aligned);
+  ASSERT_TRUE(registration.hasConverged()) << registration.lastReason();
+  EXPECT_EQ(registration.lastRefinementResult().status, RegistrationStatus::kCertified);
+  EXPECT_LE(geodesicAngle(registration.lastTransformation().topLeftCorner<3, 3>(), R),
+            0.2 * test::kDegree);
+
+  // Features missing or not one per point: not converged, and why.
+  FeatureRegistration<pcl::PointXYZ, pcl::PointXYZ, pcl::FPFHSignature33> unset;
+  unset.setInputSource(source);
+  unset.setInputTarget(target);
+  unset.align(aligned);
+  EXPECT_FALSE(unset.hasConverged());
+  EXPECT_EQ(unset.lastReason(), "no source or target features set");
+  unset.setSourceFeatures(source_features);
+  unset.setTargetFeatures(std::make_shared<Features>());
+  unset.align(aligned);
+  EXPECT_FALSE(unset.hasConverged());
+  EXPECT_EQ(unset.lastReason(), "the features are not one per point of their cloud");
 }
 
 }  // namespace

@@ -23,7 +23,10 @@ inline constexpr const char* kIcpSummary =
     "Register two clouds (PCD or PLY) with PCL's ICP and a certified step";
 inline constexpr const char* kSceneSummary =
     "Write two partly overlapping scans of a building-like scene and their true pose";
+inline constexpr const char* kAlignSummary =
+    "Register two clouds with no initial guess: FPFH matches, the robust certified estimate, ICP";
 Command addIcpCommand(CLI::App& app);
+Command addAlignCommand(CLI::App& app);
 Command addSceneCommand(CLI::App& app);
 
 }  // namespace certreg::app

@@ -41,6 +41,7 @@ std::vector<Command> addCommands(CLI::App& app, char** argv) {
       certreg::app::addEvalCommand(app), certreg::app::addSoakCommand(app)};
 #ifdef CERTREG_HAVE_PCL
   commands.push_back(addPclCommand(app, "icp", certreg::app::kIcpSummary, argv));
+  commands.push_back(addPclCommand(app, "align", certreg::app::kAlignSummary, argv));
   commands.push_back(addPclCommand(app, "scene", certreg::app::kSceneSummary, argv));
 #else
   (void)argv;

@@ -9,7 +9,8 @@
 namespace {
 
 std::vector<certreg::app::Command> addCommands(CLI::App& app, char** /*argv*/) {
-  return {certreg::app::addIcpCommand(app), certreg::app::addSceneCommand(app)};
+  return {certreg::app::addIcpCommand(app), certreg::app::addAlignCommand(app),
+          certreg::app::addSceneCommand(app)};
 }
 
 }  // namespace
