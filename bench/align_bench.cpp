@@ -22,6 +22,7 @@
 #include <pcl/point_types.h>
 #include <pcl/registration/icp.h>
 #include <pcl/registration/sample_consensus_prerejective.h>
+#include <sys/stat.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -32,7 +33,6 @@
 #include <memory>
 #include <random>
 #include <string>
-#include <sys/stat.h>
 #include <vector>
 
 #include "certreg/so3.hpp"
@@ -109,7 +109,8 @@ Cloud crop(const Cloud& cloud, double fraction, std::mt19937_64& rng) {
 
 void addNoise(Cloud& cloud, double sigma, std::mt19937_64& rng) {
   std::normal_distribution<float> noise(0.0f, static_cast<float>(sigma));
-  for (pcl::PointNormal& p : cloud) p.getVector3fMap() += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
+  for (pcl::PointNormal& p : cloud)
+    p.getVector3fMap() += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
 }
 
 struct Pair {
@@ -151,7 +152,8 @@ const std::vector<Pair>& pairs() {
       addNoise(source, 0.003 * pair.size, rng);
       addNoise(target, 0.003 * pair.size, rng);
       const Eigen::Vector3d axis = Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)).normalized();
-      const Eigen::Matrix3d R = Eigen::AngleAxisd(angle(rng) * M_PI / 180.0, axis).toRotationMatrix();
+      const Eigen::Matrix3d R =
+          Eigen::AngleAxisd(angle(rng) * M_PI / 180.0, axis).toRotationMatrix();
       const Eigen::Vector3d t(unit(rng) * pair.size, unit(rng) * pair.size, unit(rng) * pair.size);
       // The source moved by the inverse: T_target_source maps it back onto the target.
       Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
@@ -177,7 +179,8 @@ const std::vector<Pair>& pairs() {
 }
 
 bool success(const Pair& pair, const Eigen::Matrix4d& T) {
-  return certreg::geodesicAngle(T.topLeftCorner<3, 3>(), pair.T_target_source.topLeftCorner<3, 3>()) <
+  return certreg::geodesicAngle(T.topLeftCorner<3, 3>(),
+                                pair.T_target_source.topLeftCorner<3, 3>()) <
              kSuccessDegrees * M_PI / 180.0 &&
          (T.topRightCorner<3, 1>() - pair.T_target_source.topRightCorner<3, 1>()).norm() <
              kSuccessSizeFraction * pair.size;
@@ -197,7 +200,8 @@ void runPairs(benchmark::State& state, Align align) {
     const Pair& pair = set[k++ % set.size()];
     const auto start = std::chrono::steady_clock::now();
     const Eigen::Matrix4d T = align(pair);
-    times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    times.push_back(
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     successes += success(pair, T) ? 1 : 0;
   }
   std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
@@ -217,7 +221,8 @@ void BM_Align_certreg(benchmark::State& state) {
     FILE* pipe = popen(command.c_str(), "r");
     std::string out;
     char buffer[4096];
-    for (std::size_t n; (n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0;) out.append(buffer, n);
+    for (std::size_t n; (n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0;)
+      out.append(buffer, n);
     pclose(pipe);
     Eigen::Matrix4d T = Eigen::Matrix4d::Zero();
     const std::size_t at = out.find("T_target_source =\n");
@@ -242,7 +247,8 @@ void BM_Align_SampleConsensusPrerejective(benchmark::State& state) {
                              pcl::PointCloud<pcl::FPFHSignature33>::Ptr& features) {
       pcl::VoxelGrid<pcl::PointNormal> grid;
       grid.setInputCloud(std::make_shared<Cloud>(cloud));
-      grid.setLeafSize(static_cast<float>(voxel), static_cast<float>(voxel), static_cast<float>(voxel));
+      grid.setLeafSize(static_cast<float>(voxel), static_cast<float>(voxel),
+                       static_cast<float>(voxel));
       down = std::make_shared<Cloud>();
       grid.filter(*down);
       pcl::NormalEstimationOMP<pcl::PointNormal, pcl::PointNormal> normals;

@@ -87,7 +87,8 @@ double sampledDensity(const ConsistencyGraph& graph, const PairTest& test) {
   for (int k = 0; k < rows; ++k) {
     const Eigen::Index a = static_cast<Eigen::Index>(k) * n / rows;
     for (Eigen::Index block = 0; block < graph.words; ++block) {
-      edges += std::bitset<64>(test.word(a, block)).count();
+      const std::uint64_t word = test.word(a, block);
+      edges += countBits(&word, 1);
     }
   }
   return static_cast<double>(edges) / (static_cast<double>(rows) * (n - 1));
@@ -130,6 +131,25 @@ void buildRows(ConsistencyGraph& graph, const PairTest& test) {
 
 }  // namespace
 
+#if defined(__x86_64__) && defined(__GNUC__) && defined(__ELF__)
+#define CERTREG_WITH_POPCNT_CLONE __attribute__((target_clones("popcnt", "default")))
+#else
+#define CERTREG_WITH_POPCNT_CLONE
+#endif
+
+CERTREG_WITH_POPCNT_CLONE int countBits(const std::uint64_t* a, int words) {
+  int count = 0;
+  for (int k = 0; k < words; ++k) count += __builtin_popcountll(a[k]);
+  return count;
+}
+
+CERTREG_WITH_POPCNT_CLONE int countCommon(const std::uint64_t* a, const std::uint64_t* b,
+                                          int words) {
+  int count = 0;
+  for (int k = 0; k < words; ++k) count += __builtin_popcountll(a[k] & b[k]);
+  return count;
+}
+
 bool isPlainPoint(const Correspondence& c) {
   return c.type == PrimitiveType::kPoint && !c.information && c.weight > 0.0;
 }
@@ -141,7 +161,7 @@ bool isGraphVertex(const Correspondence& c, const GraphSettings& settings) {
 
 std::int64_t ConsistencyGraph::edges() const {
   std::int64_t count = 0;
-  for (const std::uint64_t word : rows) count += popcount(word);
+  for (int v = 0; v < vertices(); ++v) count += countBits(row(v), words);
   return count;
 }
 
@@ -163,7 +183,7 @@ ConsistencyGraph consistencyGraph(const std::vector<Correspondence>& corresponde
 std::vector<int> verticesByDegree(const ConsistencyGraph& graph) {
   std::vector<int> degree(graph.points.size(), 0);
   for (int v = 0; v < graph.vertices(); ++v) {
-    for (int k = 0; k < graph.words; ++k) degree[v] += popcount(graph.row(v)[k]);
+    degree[v] = countBits(graph.row(v), graph.words);
   }
   std::vector<int> order(graph.points.size());
   std::iota(order.begin(), order.end(), 0);

@@ -6,7 +6,6 @@
 // inequality, as rigid motions keep distances. Internal to the library.
 
 #include <Eigen/Core>
-#include <bitset>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -53,7 +52,10 @@ struct ConsistencyGraph {
 };
 
 inline bool hasEdge(const std::uint64_t* row, int w) { return (row[w / 64] >> (w % 64)) & 1u; }
-inline int popcount(std::uint64_t word) { return static_cast<int>(std::bitset<64>(word).count()); }
+/// The set bits of `words` words at a; of a AND b. With the CPU's popcount instruction where it
+/// has one (chosen at load time), as these counts dominate the clique search's own work.
+int countBits(const std::uint64_t* a, int words);
+int countCommon(const std::uint64_t* a, const std::uint64_t* b, int words);
 
 /// The graph of the vertices among the correspondences (c2: each one's squared bound).
 ConsistencyGraph consistencyGraph(const std::vector<Correspondence>& correspondences,

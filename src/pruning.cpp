@@ -3,7 +3,6 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <bitset>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -129,7 +128,7 @@ std::vector<int> neighboursByDegree(const ConsistencyGraph& graph, int v, int fr
     if (!hasEdge(neighbourhood.data(), w)) continue;
     neighbours.push_back(w);
     const std::uint64_t* row_w = graph.row(w);
-    for (int k = 0; k < graph.words; ++k) degree[w] += popcount(row_w[k] & neighbourhood[k]);
+    degree[w] = countCommon(row_w, neighbourhood.data(), graph.words);
   }
   std::stable_sort(neighbours.begin(), neighbours.end(),
                    [&](int a, int b) { return degree[a] > degree[b]; });
@@ -153,7 +152,7 @@ void cliqueCandidates(const ConsistencyGraph& graph, int v, int from, int size,
   for (int w = 0; w < graph.vertices(); ++w) {
     if (!hasEdge(alive.data(), w)) continue;
     neighbours.push_back(w);
-    for (int k = 0; k < words; ++k) degree[w] += popcount(row(w)[k] & alive[k]);
+    degree[w] = countCommon(row(w), alive.data(), words);
   }
   const int needed = size - 2;
   std::vector<int> removed;

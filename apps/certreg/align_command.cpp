@@ -74,9 +74,10 @@ class Stages {
   void run(const char* name, Body body) {
     const auto start = std::chrono::steady_clock::now();
     const std::string summary = body();
-    record(name, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                     .count(),
-           summary);
+    record(
+        name,
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count(),
+        summary);
   }
   void record(const char* name, double ms, const std::string& summary) {
     times_[name] = ms;
@@ -219,8 +220,9 @@ int runAlign(AlignOptions options) {
     rotation_error =
         geodesicAngle(T.topLeftCorner<3, 3>(), truth->topLeftCorner<3, 3>()) * 180.0 / M_PI;
     translation_error = (T.topRightCorner<3, 1>() - truth->topRightCorner<3, 1>()).norm();
-    std::printf("error against the known pose: rotation %.3f deg, translation %.4g (%.2f%% of %.4g)\n",
-                rotation_error, translation_error, 100.0 * translation_error / size, size);
+    std::printf(
+        "error against the known pose: rotation %.3f deg, translation %.4g (%.2f%% of %.4g)\n",
+        rotation_error, translation_error, 100.0 * translation_error / size, size);
   }
   if (!options.output.empty()) {
     Cloud moved;
@@ -267,8 +269,8 @@ Command addAlignCommand(CLI::App& app) {
       ->add_option("--noise-bound", options->noise_bound,
                    "Largest distance of an inlier match; default: 1.5 voxels")
       ->check(positiveFinite());
-  const std::map<std::string, FeatureMatching> matchings = {
-      {"mutual", FeatureMatching::kMutual}, {"kbest", FeatureMatching::kKBest}};
+  const std::map<std::string, FeatureMatching> matchings = {{"mutual", FeatureMatching::kMutual},
+                                                            {"kbest", FeatureMatching::kKBest}};
   command
       ->add_option("--matching", options->matching,
                    "Feature matches: mutual nearest neighbours, or each source feature's k best")
