@@ -4,6 +4,17 @@
 #include <cmath>
 #include <numeric>
 
+// Functions compiled twice on x86-64, the version for the CPU chosen when the library loads:
+// with the popcount instruction, and with AVX2 for the pair test (no FMA, so that both versions
+// compute the same bits).
+#if defined(__x86_64__) && defined(__GNUC__) && defined(__ELF__)
+#define CERTREG_WITH_POPCNT_CLONE __attribute__((target_clones("popcnt", "default")))
+#define CERTREG_WITH_AVX2_CLONE __attribute__((target_clones("avx2", "default")))
+#else
+#define CERTREG_WITH_POPCNT_CLONE
+#define CERTREG_WITH_AVX2_CLONE
+#endif
+
 namespace certreg {
 namespace {
 
@@ -108,7 +119,7 @@ void transposeBits(std::uint64_t (&bits)[64]) {
 
 // The rows, by 64 x 64 tiles: each pair of blocks A < B is tested once, rows of A against B,
 // and its transpose is rows of B against A.
-void buildRows(ConsistencyGraph& graph, const PairTest& test) {
+CERTREG_WITH_AVX2_CLONE void buildRows(ConsistencyGraph& graph, const PairTest& test) {
   const int n = graph.vertices();
   const int words = graph.words;
   graph.rows.assign(static_cast<std::size_t>(n) * words, 0);
@@ -130,12 +141,6 @@ void buildRows(ConsistencyGraph& graph, const PairTest& test) {
 }
 
 }  // namespace
-
-#if defined(__x86_64__) && defined(__GNUC__) && defined(__ELF__)
-#define CERTREG_WITH_POPCNT_CLONE __attribute__((target_clones("popcnt", "default")))
-#else
-#define CERTREG_WITH_POPCNT_CLONE
-#endif
 
 CERTREG_WITH_POPCNT_CLONE int countBits(const std::uint64_t* a, int words) {
   int count = 0;

@@ -1,6 +1,12 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "certreg/tools/correspondence_file.hpp"
 #include "certreg/tools/synthetic.hpp"
@@ -43,6 +49,31 @@ TEST(CorrespondenceFile, ReportsTheLineOfEachError) {
   EXPECT_EQ(file.error_line, 1);
   EXPECT_EQ(file.error, "not a number: '6x'");
   EXPECT_EQ(describeError("f.txt", file), "f.txt:1: not a number: '6x'");
+}
+
+// Every number reads as strtod reads it: random doubles in 17 and 9 significant digits, and the
+// spellings beyond plain decimals (a leading '+', hexadecimal, infinity, out of range).
+TEST(CorrespondenceFile, NumbersReadAsStrtodReadsThem) {
+  std::mt19937_64 rng(32);
+  std::uniform_real_distribution<double> mantissa(-1.0, 1.0);
+  std::uniform_int_distribution<int> exponent(-300, 300);
+  std::vector<std::string> tokens = {"+1.5",     "0x1.8p1", "-inf", "INF", "1e400", "-1e-400",
+                                     "4.9e-324", "1e-310",  ".5",   "5.",  "-0"};
+  for (int i = 0; i < 2000; ++i) {
+    const double value = std::ldexp(mantissa(rng), exponent(rng));
+    char text[64];
+    std::snprintf(text, sizeof text, i % 2 == 0 ? "%.17g" : "%.9g", value);
+    tokens.emplace_back(text);
+  }
+  for (const std::string& token : tokens) {
+    const CorrespondenceFile file = parse("point " + token + " 0 0 0 0 0\n");
+    ASSERT_TRUE(file.ok()) << token << ": " << file.error;
+    const double read = file.correspondences[0].source_point.x();
+    const double expected = std::strtod(token.c_str(), nullptr);
+    // Bit for bit (so -0 and 0 differ).
+    EXPECT_EQ(std::signbit(read), std::signbit(expected)) << token;
+    EXPECT_TRUE(read == expected || (std::isnan(read) && std::isnan(expected))) << token;
+  }
 }
 
 TEST(CorrespondenceFile, ReportsAFileThatCannotBeReadWithoutALine) {

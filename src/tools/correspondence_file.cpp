@@ -1,6 +1,8 @@
 #include "certreg/tools/correspondence_file.hpp"
 
+#include <array>
 #include <cerrno>
+#include <charconv>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -14,7 +16,10 @@ namespace certreg {
 
 namespace {
 
-bool parseNumber(const std::string& token, double& value) {
+// At most this many numbers a line are kept (a line or plane with its weight); more are counted.
+constexpr std::size_t kMaxNumbers = 10;
+
+bool parseWithStrtod(const std::string& token, double& value) {
   errno = 0;
   char* end = nullptr;
   value = std::strtod(token.c_str(), &end);
@@ -22,27 +27,60 @@ bool parseNumber(const std::string& token, double& value) {
   return end != token.c_str() && *end == '\0';
 }
 
+// std::from_chars (correctly rounded, as strtod, and several times faster) for the plain
+// decimal numbers of files; strtod for whatever else it reads (a leading '+', hexadecimal,
+// out-of-range magnitudes), so that the format accepts what it always did.
+bool parseNumber(const std::string& token, double& value) {
+  const char* end = token.data() + token.size();
+  const std::from_chars_result fast = std::from_chars(token.data(), end, value);
+  if (fast.ec == std::errc() && fast.ptr == end) return true;
+  return parseWithStrtod(token, value);
+}
+
+// The whitespace that separates words, as for std::istream's >> in the C locale.
+bool isSpace(char c) { return c == ' ' || (c >= '\t' && c <= '\r'); }
+
+// The words of a line in turn, without copying the line.
+class Words {
+ public:
+  explicit Words(const std::string& line) : line_(line) {}
+  // The next word into `word`; false at the end of the line.
+  bool next(std::string& word) {
+    while (at_ < line_.size() && isSpace(line_[at_])) ++at_;
+    if (at_ == line_.size()) return false;
+    const std::size_t start = at_;
+    while (at_ < line_.size() && !isSpace(line_[at_])) ++at_;
+    word.assign(line_, start, at_ - start);
+    return true;
+  }
+
+ private:
+  const std::string& line_;
+  std::size_t at_ = 0;
+};
+
 }  // namespace
 
 CorrespondenceFile parseCorrespondences(std::istream& input) {
   CorrespondenceFile file;
-  std::string line;
+  std::string line, keyword, token;
   int line_number = 0;
   while (std::getline(input, line)) {
     ++line_number;
     if (const auto hash = line.find('#'); hash != std::string::npos) line.erase(hash);
-    std::istringstream words(line);
-    std::string keyword;
-    if (!(words >> keyword)) continue;
-    std::vector<double> numbers;
-    for (std::string token; words >> token;) {
+    Words words(line);
+    if (!words.next(keyword)) continue;
+    std::array<double, kMaxNumbers> numbers{};
+    std::size_t count = 0;
+    while (words.next(token)) {
       double value = 0.0;
       if (!parseNumber(token, value)) {
         file.error_line = line_number;
         file.error = "not a number: '" + token + "'";
         return file;
       }
-      numbers.push_back(value);
+      if (count < kMaxNumbers) numbers[count] = value;
+      ++count;
     }
     std::size_t required = 0;
     PrimitiveType type = PrimitiveType::kPoint;
@@ -59,10 +97,10 @@ CorrespondenceFile parseCorrespondences(std::istream& input) {
       file.error = "unknown correspondence type '" + keyword + "' (expected point, line or plane)";
       return file;
     }
-    if (numbers.size() != required && numbers.size() != required + 1) {
+    if (count != required && count != required + 1) {
       file.error_line = line_number;
       file.error = "'" + keyword + "' takes " + std::to_string(required) + " numbers and an " +
-                   "optional weight, got " + std::to_string(numbers.size());
+                   "optional weight, got " + std::to_string(count);
       return file;
     }
     Correspondence c;
@@ -70,7 +108,7 @@ CorrespondenceFile parseCorrespondences(std::istream& input) {
     c.source_point = Eigen::Vector3d(numbers[0], numbers[1], numbers[2]);
     c.target_point = Eigen::Vector3d(numbers[3], numbers[4], numbers[5]);
     if (required == 9) c.target_direction = Eigen::Vector3d(numbers[6], numbers[7], numbers[8]);
-    if (numbers.size() == required + 1) c.weight = numbers[required];
+    if (count == required + 1) c.weight = numbers[required];
     file.correspondences.push_back(c);
     file.line_numbers.push_back(line_number);
   }
