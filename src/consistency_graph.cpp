@@ -4,15 +4,16 @@
 #include <cmath>
 #include <numeric>
 
-// Functions compiled twice on x86-64, the version for the CPU chosen when the library loads:
-// with the popcount instruction, and with AVX2 for the pair test (no FMA, so that both versions
-// compute the same bits).
+// On x86-64 the bit counts are compiled twice, with the popcount instruction and without, the
+// version for the CPU chosen when the library loads; the pair test has an AVX2 version, chosen
+// at run time.
 #if defined(__x86_64__) && defined(__GNUC__) && defined(__ELF__)
+#include <immintrin.h>
 #define CERTREG_WITH_POPCNT_CLONE __attribute__((target_clones("popcnt", "default")))
-#define CERTREG_WITH_AVX2_CLONE __attribute__((target_clones("avx2", "default")))
+#define CERTREG_HAVE_AVX2_PAIR_TEST 1
 #else
 #define CERTREG_WITH_POPCNT_CLONE
-#define CERTREG_WITH_AVX2_CLONE
+#define CERTREG_HAVE_AVX2_PAIR_TEST 0
 #endif
 
 namespace certreg {
@@ -20,6 +21,69 @@ namespace {
 
 // Rows whose degrees estimate the density before the graph is built.
 constexpr int kDensitySampleRows = 32;
+
+// 64 consecutive vertices b and one vertex a of the pair test, in structure-of-arrays form.
+struct PairBlock {
+  const double* x[3];
+  const double* y[3];
+  const double* slack;
+  double xa[3], ya[3], slack_a;
+};
+
+// Bit k: whether a ~ b for the block's vertex k. a ~ b when |dx - dy| <= s, dx = ||x_a - x_b||,
+// dy = ||y_a - y_b||, s = slack_a + slack_b; without square roots: dx^2 + dy^2 - s^2 <= 2 dx dy,
+// that is, its left side is negative or its square is at most 4 dx^2 dy^2. Symmetric in a and b,
+// bit for bit (the same operations on the same values).
+std::uint64_t consistentBits(const PairBlock& p) {
+  double margin[64];  // consistent when >= 0
+  for (int k = 0; k < 64; ++k) {
+    const double dx0 = p.x[0][k] - p.xa[0], dx1 = p.x[1][k] - p.xa[1], dx2 = p.x[2][k] - p.xa[2];
+    const double dy0 = p.y[0][k] - p.ya[0], dy1 = p.y[1][k] - p.ya[1], dy2 = p.y[2][k] - p.ya[2];
+    const double sx = dx0 * dx0 + dx1 * dx1 + dx2 * dx2;
+    const double sy = dy0 * dy0 + dy1 * dy1 + dy2 * dy2;
+    const double s = p.slack_a + p.slack[k];
+    const double left = sx + sy - s * s;
+    margin[k] = std::max(-left, 4.0 * sx * sy - left * left);
+  }
+  std::uint64_t bits = 0;
+  for (int k = 0; k < 64; ++k) bits |= static_cast<std::uint64_t>(margin[k] >= 0.0) << k;
+  return bits;
+}
+
+#if CERTREG_HAVE_AVX2_PAIR_TEST
+__attribute__((target("avx2"))) inline __m256d squaredNorm(__m256d d0, __m256d d1, __m256d d2) {
+  return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(d0, d0), _mm256_mul_pd(d1, d1)),
+                       _mm256_mul_pd(d2, d2));
+}
+
+// consistentBits four pairs at a time: the same operations in the same order (no FMA), so the
+// same bits (max differs from std::max only in the sign of a zero, which >= 0 accepts either way).
+__attribute__((target("avx2"))) std::uint64_t consistentBitsAvx2(const PairBlock& p) {
+  const __m256d xa0 = _mm256_set1_pd(p.xa[0]), xa1 = _mm256_set1_pd(p.xa[1]),
+                xa2 = _mm256_set1_pd(p.xa[2]);
+  const __m256d ya0 = _mm256_set1_pd(p.ya[0]), ya1 = _mm256_set1_pd(p.ya[1]),
+                ya2 = _mm256_set1_pd(p.ya[2]);
+  const __m256d slack_a = _mm256_set1_pd(p.slack_a), four = _mm256_set1_pd(4.0);
+  const __m256d sign = _mm256_set1_pd(-0.0), zero = _mm256_setzero_pd();
+  std::uint64_t bits = 0;
+  for (int k = 0; k < 64; k += 4) {
+    const __m256d sx = squaredNorm(_mm256_sub_pd(_mm256_loadu_pd(p.x[0] + k), xa0),
+                                   _mm256_sub_pd(_mm256_loadu_pd(p.x[1] + k), xa1),
+                                   _mm256_sub_pd(_mm256_loadu_pd(p.x[2] + k), xa2));
+    const __m256d sy = squaredNorm(_mm256_sub_pd(_mm256_loadu_pd(p.y[0] + k), ya0),
+                                   _mm256_sub_pd(_mm256_loadu_pd(p.y[1] + k), ya1),
+                                   _mm256_sub_pd(_mm256_loadu_pd(p.y[2] + k), ya2));
+    const __m256d s = _mm256_add_pd(slack_a, _mm256_loadu_pd(p.slack + k));
+    const __m256d left = _mm256_sub_pd(_mm256_add_pd(sx, sy), _mm256_mul_pd(s, s));
+    const __m256d margin = _mm256_max_pd(
+        _mm256_xor_pd(left, sign),
+        _mm256_sub_pd(_mm256_mul_pd(_mm256_mul_pd(four, sx), sy), _mm256_mul_pd(left, left)));
+    const int consistent = _mm256_movemask_pd(_mm256_cmp_pd(margin, zero, _CMP_GE_OQ));
+    bits |= static_cast<std::uint64_t>(consistent) << k;
+  }
+  return bits;
+}
+#endif
 
 // The pairwise test of the consistency graph over the points in structure-of-arrays form,
 // padded to whole words of 64 (the test runs over such blocks, vectorised).
@@ -33,30 +97,20 @@ class PairTest {
     data_.row(6).head(n_) = graph.slack.transpose();
   }
 
-  // Bit k: whether a ~ b for b = 64 block + k, b != a, b < n. a ~ b when |dx - dy| <= s,
-  // dx = ||x_a - x_b||, dy = ||y_a - y_b||, s = slack_a + slack_b; without square roots:
-  // dx^2 + dy^2 - s^2 <= 2 dx dy, that is, its left side is negative or its square is at most
-  // 4 dx^2 dy^2. Symmetric in a and b, bit for bit (the same operations on the same values).
+  // Bit k: whether a ~ b for b = 64 block + k, b != a, b < n (consistentBits).
   std::uint64_t word(Eigen::Index a, Eigen::Index block) const {
     const Eigen::Index first = block * 64;
-    const double *x0 = &data_(0, first), *x1 = &data_(1, first), *x2 = &data_(2, first);
-    const double *y0 = &data_(3, first), *y1 = &data_(4, first), *y2 = &data_(5, first);
-    const double* slack = &data_(6, first);
-    const double xa0 = data_(0, a), xa1 = data_(1, a), xa2 = data_(2, a);
-    const double ya0 = data_(3, a), ya1 = data_(4, a), ya2 = data_(5, a);
-    const double slack_a = data_(6, a);
-    double margin[64];  // consistent when >= 0
-    for (int k = 0; k < 64; ++k) {
-      const double dx0 = x0[k] - xa0, dx1 = x1[k] - xa1, dx2 = x2[k] - xa2;
-      const double dy0 = y0[k] - ya0, dy1 = y1[k] - ya1, dy2 = y2[k] - ya2;
-      const double sx = dx0 * dx0 + dx1 * dx1 + dx2 * dx2;
-      const double sy = dy0 * dy0 + dy1 * dy1 + dy2 * dy2;
-      const double s = slack_a + slack[k];
-      const double left = sx + sy - s * s;
-      margin[k] = std::max(-left, 4.0 * sx * sy - left * left);
-    }
-    std::uint64_t bits = 0;
-    for (int k = 0; k < 64; ++k) bits |= static_cast<std::uint64_t>(margin[k] >= 0.0) << k;
+    const PairBlock pair{{&data_(0, first), &data_(1, first), &data_(2, first)},
+                         {&data_(3, first), &data_(4, first), &data_(5, first)},
+                         &data_(6, first),
+                         {data_(0, a), data_(1, a), data_(2, a)},
+                         {data_(3, a), data_(4, a), data_(5, a)},
+                         data_(6, a)};
+#if CERTREG_HAVE_AVX2_PAIR_TEST
+    std::uint64_t bits = avx2_ ? consistentBitsAvx2(pair) : consistentBits(pair);
+#else
+    std::uint64_t bits = consistentBits(pair);
+#endif
     if (a / 64 == block) bits &= ~(std::uint64_t{1} << (a % 64));
     if (first + 64 > n_) bits &= ~std::uint64_t{0} >> (first + 64 - n_);
     return bits;
@@ -65,6 +119,9 @@ class PairTest {
  private:
   Eigen::Index n_;
   Eigen::Matrix<double, 7, Eigen::Dynamic, Eigen::RowMajor> data_;
+#if CERTREG_HAVE_AVX2_PAIR_TEST
+  bool avx2_ = __builtin_cpu_supports("avx2");
+#endif
 };
 
 // The vertices of the correspondences, without their graph.
@@ -119,7 +176,7 @@ void transposeBits(std::uint64_t (&bits)[64]) {
 
 // The rows, by 64 x 64 tiles: each pair of blocks A < B is tested once, rows of A against B,
 // and its transpose is rows of B against A.
-CERTREG_WITH_AVX2_CLONE void buildRows(ConsistencyGraph& graph, const PairTest& test) {
+void buildRows(ConsistencyGraph& graph, const PairTest& test) {
   const int n = graph.vertices();
   const int words = graph.words;
   graph.rows.assign(static_cast<std::size_t>(n) * words, 0);

@@ -25,6 +25,10 @@ constexpr double kRigidCliqueFraction = 0.9;
 constexpr int kSeedVertices = 64;
 constexpr int kSeedCandidates = 8;
 
+// A greedy clique through a vertex stands when the core of its neighbours that could hold a
+// larger one is at most this fraction larger than it.
+constexpr double kCoreSlack = 0.05;
+
 #ifdef CERTREG_HAVE_CLIQUER
 std::mutex& cliquerLock() {
   static std::mutex lock;  // Cliquer's search state is static (maximum_clique.h)
@@ -214,7 +218,11 @@ class CliquesThrough {
     int words = 0;
     cliqueCandidates(graph_, v, from, lower + 1, candidates_, rows_, words);
     int size = 0;
-    if (candidates_.size() > greedy_.size()) {  // else the greedy clique is the whole core
+    // The exact search only when the core can hold a clique clearly larger than the greedy one:
+    // Cliquer is slow on large near-complete cores (30 ms on 505 vertices at 50% outliers),
+    // and a clique a few vertices larger changes no consensus (its fit is refitted on it).
+    if (static_cast<double>(candidates_.size()) >
+        (1.0 + kCoreSlack) * static_cast<double>(greedy_.size())) {
       size = certreg_maximum_clique(static_cast<int>(candidates_.size()), rows_.data(), words,
                                     HUGE_VAL, members_.data());
       for (int k = 0; k < size; ++k) members_[k] = candidates_[members_[k]];
