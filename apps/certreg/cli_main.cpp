@@ -3,6 +3,10 @@
 #include <cstdio>
 #include <exception>
 
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+
 #include "certreg/version.hpp"
 
 namespace certreg::app {
@@ -28,6 +32,13 @@ int parseAndRun(int argc, char** argv, const char* summary, AddCommands add_comm
 }  // namespace
 
 int runMain(int argc, char** argv, const char* summary, AddCommands add_commands) noexcept {
+#ifdef __GLIBC__
+  // Commands run the same solve file after file, allocating the same large buffers each time:
+  // keep them in the heap instead of mapping and unmapping them (with their page faults) every
+  // file. 0.3 ms of 2.2 a file of 1000 correspondences at 80% outliers (solve --robust).
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_TRIM_THRESHOLD, 128 << 20);
+#endif
   try {
     return parseAndRun(argc, argv, summary, add_commands);
   } catch (const std::exception& error) {
