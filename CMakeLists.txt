@@ -35,6 +35,11 @@ if(CERTREG_SANITIZE)
   target_compile_options(certreg_sanitizers INTERFACE -fsanitize=address,undefined
     -fno-sanitize-recover=all -fno-omit-frame-pointer)
   target_link_options(certreg_sanitizers INTERFACE -fsanitize=address,undefined)
+  # Under AddressSanitizer Eigen stores its own alignment offset before each heap block, while
+  # the PCL libraries (built without it) allocate with plain malloc: blocks of one freed by the
+  # other (an FPFH's histograms) would be misread. Both the same: glibc's and the sanitizer's
+  # malloc align to 16 bytes on 64-bit targets, all Eigen asks for without AVX.
+  target_compile_definitions(certreg_sanitizers INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 if(CERTREG_BUILD_FUZZERS)
   # Coverage feedback for libFuzzer in the library too.

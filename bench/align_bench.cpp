@@ -16,6 +16,7 @@
 #include <pcl/console/print.h>
 #include <pcl/features/fpfh_omp.h>
 #include <pcl/features/normal_3d_omp.h>
+#include <pcl/filters/filter.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
@@ -255,6 +256,8 @@ void BM_Align_SampleConsensusPrerejective(benchmark::State& state) {
       normals.setInputCloud(down);
       normals.setRadiusSearch(2.0 * voxel);
       normals.compute(*down);
+      pcl::Indices kept;  // points without a normal give FPFH NaN angles
+      pcl::removeNaNNormalsFromPointCloud(*down, *down, kept);
       pcl::FPFHEstimationOMP<pcl::PointNormal, pcl::PointNormal, pcl::FPFHSignature33> fpfh;
       fpfh.setInputCloud(down);
       fpfh.setInputNormals(down);

@@ -6,6 +6,7 @@
 #include <pcl/console/print.h>
 #include <pcl/features/fpfh_omp.h>
 #include <pcl/features/normal_3d_omp.h>
+#include <pcl/filters/filter.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/io/pcd_io.h>
 
@@ -109,11 +110,17 @@ Cloud::Ptr downsampled(const Cloud& cloud, double voxel) {
   return out;
 }
 
-void estimateNormals(const Cloud::Ptr& cloud, double radius) {
+// The cloud's normals, and only the points that have one: fewer than three neighbours within the
+// radius leave a NaN normal, whose FPFH pair angles would be NaN (cast to a histogram bin).
+Cloud::Ptr withNormals(const Cloud::Ptr& cloud, double radius) {
   pcl::NormalEstimationOMP<pcl::PointNormal, pcl::PointNormal> normals;
   normals.setInputCloud(cloud);
   normals.setRadiusSearch(radius);
   normals.compute(*cloud);
+  auto out = std::make_shared<Cloud>();
+  pcl::Indices kept;
+  pcl::removeNaNNormalsFromPointCloud(*cloud, *out, kept);
+  return out;
 }
 
 Features::Ptr fpfh(const Cloud::Ptr& cloud, double radius) {
@@ -165,9 +172,11 @@ int runAlign(AlignOptions options) {
                   static_cast<double>(target_down->size()));
   });
   stages.run("normals", [&] {
-    estimateNormals(source_down, options.normal_radius);
-    estimateNormals(target_down, options.normal_radius);
-    return format("radius %.4g", options.normal_radius);
+    source_down = withNormals(source_down, options.normal_radius);
+    target_down = withNormals(target_down, options.normal_radius);
+    return format("radius %.4g: source %.0f points with one, target %.0f", options.normal_radius,
+                  static_cast<double>(source_down->size()),
+                  static_cast<double>(target_down->size()));
   });
   Features::Ptr source_features, target_features;
   stages.run("features", [&] {
