@@ -52,6 +52,8 @@ struct ConsistencyGraph {
 };
 
 inline bool hasEdge(const std::uint64_t* row, int w) { return (row[w / 64] >> (w % 64)) & 1u; }
+inline void setBit(std::uint64_t* row, int w) { row[w / 64] |= std::uint64_t{1} << (w % 64); }
+inline void clearBit(std::uint64_t* row, int w) { row[w / 64] &= ~(std::uint64_t{1} << (w % 64)); }
 /// The set bits of `words` words at a; of a AND b. With the CPU's popcount instruction where it
 /// has one (chosen at load time), as these counts dominate the clique search's own work.
 int countBits(const std::uint64_t* a, int words);

@@ -114,29 +114,39 @@ void greedyClique(const ConsistencyGraph& graph, int v, int from, const std::vec
     bool adjacent = true;
     for (int k = 0; k < graph.words && adjacent; ++k) adjacent = (kept[k] & ~row_w[k]) == 0;
     if (!adjacent) continue;
-    kept[w / 64] |= std::uint64_t{1} << (w % 64);
+    setBit(kept.data(), w);
     clique.push_back(w);
   }
 }
 
+// The neighbours w >= from of a vertex v: as bits, in ascending order, and the degree of each
+// among them (indexed by vertex).
+struct Neighbourhood {
+  std::vector<std::uint64_t> bits;
+  std::vector<int> members;
+  std::vector<int> degree;
+};
+
+Neighbourhood neighbourhoodOf(const ConsistencyGraph& graph, int v, int from) {
+  Neighbourhood out;
+  out.bits.assign(graph.row(v), graph.row(v) + graph.words);
+  for (int w = 0; w < std::min(from, graph.vertices()); ++w) clearBit(out.bits.data(), w);
+  out.degree.assign(graph.points.size(), 0);
+  for (int w = 0; w < graph.vertices(); ++w) {
+    if (!hasEdge(out.bits.data(), w)) continue;
+    out.members.push_back(w);
+    out.degree[w] = countCommon(graph.row(w), out.bits.data(), graph.words);
+  }
+  return out;
+}
+
 // The neighbours w >= from of v by decreasing degree among those neighbours.
 std::vector<int> neighboursByDegree(const ConsistencyGraph& graph, int v, int from) {
-  const std::uint64_t* row_v = graph.row(v);
-  std::vector<std::uint64_t> neighbourhood(row_v, row_v + graph.words);
-  for (int w = 0; w < std::min(from, graph.vertices()); ++w) {
-    neighbourhood[w / 64] &= ~(std::uint64_t{1} << (w % 64));
-  }
-  std::vector<int> neighbours;
-  std::vector<int> degree(graph.points.size(), 0);
-  for (int w = 0; w < graph.vertices(); ++w) {
-    if (!hasEdge(neighbourhood.data(), w)) continue;
-    neighbours.push_back(w);
-    const std::uint64_t* row_w = graph.row(w);
-    degree[w] = countCommon(row_w, neighbourhood.data(), graph.words);
-  }
-  std::stable_sort(neighbours.begin(), neighbours.end(),
+  Neighbourhood neighbourhood = neighbourhoodOf(graph, v, from);
+  const std::vector<int>& degree = neighbourhood.degree;
+  std::stable_sort(neighbourhood.members.begin(), neighbourhood.members.end(),
                    [&](int a, int b) { return degree[a] > degree[b]; });
-  return neighbours;
+  return std::move(neighbourhood.members);
 }
 
 // The neighbours w >= from of vertex v that can be in a clique through v of at least `size`
@@ -146,41 +156,32 @@ std::vector<int> neighboursByDegree(const ConsistencyGraph& graph, int v, int fr
 void cliqueCandidates(const ConsistencyGraph& graph, int v, int from, int size,
                       std::vector<int>& candidates, std::vector<std::uint64_t>& rows,
                       int& words_out) {
-  const int words = graph.words;
-  const auto row = [&](int w) { return graph.row(w); };
-  std::vector<std::uint64_t> alive(row(v), row(v) + words);
-  for (int w = 0; w < std::min(from, graph.vertices()); ++w) {
-    alive[w / 64] &= ~(std::uint64_t{1} << (w % 64));
-  }
-  std::vector<int> neighbours, degree(graph.points.size(), 0);
-  for (int w = 0; w < graph.vertices(); ++w) {
-    if (!hasEdge(alive.data(), w)) continue;
-    neighbours.push_back(w);
-    degree[w] = countCommon(row(w), alive.data(), words);
-  }
+  Neighbourhood neighbourhood = neighbourhoodOf(graph, v, from);
+  std::uint64_t* alive = neighbourhood.bits.data();
+  std::vector<int>& degree = neighbourhood.degree;
   const int needed = size - 2;
   std::vector<int> removed;
-  for (const int w : neighbours) {
+  for (const int w : neighbourhood.members) {
     if (degree[w] >= needed) continue;
     removed.push_back(w);
-    alive[w / 64] &= ~(std::uint64_t{1} << (w % 64));
+    clearBit(alive, w);
   }
   while (!removed.empty()) {
     const int u = removed.back();
     removed.pop_back();
-    for (int k = 0; k < words; ++k) {
-      for (std::uint64_t word = row(u)[k] & alive[k]; word != 0; word &= word - 1) {
+    for (int k = 0; k < graph.words; ++k) {
+      for (std::uint64_t word = graph.row(u)[k] & alive[k]; word != 0; word &= word - 1) {
         const int w = 64 * k + __builtin_ctzll(word);
         if (--degree[w] == needed - 1) {
           removed.push_back(w);
-          alive[w / 64] &= ~(std::uint64_t{1} << (w % 64));
+          clearBit(alive, w);
         }
       }
     }
   }
   candidates.clear();
-  for (const int w : neighbours) {
-    if (hasEdge(alive.data(), w)) candidates.push_back(w);
+  for (const int w : neighbourhood.members) {
+    if (hasEdge(alive, w)) candidates.push_back(w);
   }
   const int d = static_cast<int>(candidates.size());
   words_out = (d + 63) / 64;
@@ -188,8 +189,7 @@ void cliqueCandidates(const ConsistencyGraph& graph, int v, int from, int size,
   for (int a = 0; a < d; ++a) {
     std::uint64_t* target = rows.data() + static_cast<std::size_t>(a) * words_out;
     for (int b = 0; b < d; ++b) {
-      if (hasEdge(row(candidates[a]), candidates[b]))
-        target[b / 64] |= std::uint64_t{1} << (b % 64);
+      if (hasEdge(graph.row(candidates[a]), candidates[b])) setBit(target, b);
     }
   }
 }
