@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <limits>
 #include <mutex>
+#include <optional>
 
 #ifdef CERTREG_HAVE_CLIQUER
 #include "maximum_clique.h"
@@ -140,23 +141,22 @@ Neighbourhood neighbourhoodOf(const ConsistencyGraph& graph, int v, int from) {
   return out;
 }
 
-// The neighbours w >= from of v by decreasing degree among those neighbours.
-std::vector<int> neighboursByDegree(const ConsistencyGraph& graph, int v, int from) {
-  Neighbourhood neighbourhood = neighbourhoodOf(graph, v, from);
-  const std::vector<int>& degree = neighbourhood.degree;
-  std::stable_sort(neighbourhood.members.begin(), neighbourhood.members.end(),
-                   [&](int a, int b) { return degree[a] > degree[b]; });
-  return std::move(neighbourhood.members);
+// The members of a neighbourhood by decreasing degree among them.
+std::vector<int> byDegree(const Neighbourhood& neighbourhood) {
+  std::vector<int> members = neighbourhood.members;
+  std::stable_sort(members.begin(), members.end(),
+                   [&](int a, int b) { return neighbourhood.degree[a] > neighbourhood.degree[b]; });
+  return members;
 }
 
-// The neighbours w >= from of vertex v that can be in a clique through v of at least `size`
-// vertices, into `candidates`, and their induced graph's bit rows into `rows` (words_out words
-// a row): the neighbours with fewer than size - 2 neighbours among those left are removed until
-// none is (a core), as a member of such a clique has size - 2 neighbours in it besides v.
-void cliqueCandidates(const ConsistencyGraph& graph, int v, int from, int size,
+// The members of v's neighbourhood (neighbourhoodOf) that can be in a clique through v of at
+// least `size` vertices, into `candidates`, and their induced graph's bit rows into `rows`
+// (words_out words a row): the members with fewer than size - 2 neighbours among those left are
+// removed until none is (a core), as a member of such a clique has size - 2 neighbours in it
+// besides v. Consumes the neighbourhood's bits and degrees.
+void cliqueCandidates(const ConsistencyGraph& graph, Neighbourhood& neighbourhood, int size,
                       std::vector<int>& candidates, std::vector<std::uint64_t>& rows,
                       int& words_out) {
-  Neighbourhood neighbourhood = neighbourhoodOf(graph, v, from);
   std::uint64_t* alive = neighbourhood.bits.data();
   std::vector<int>& degree = neighbourhood.degree;
   const int needed = size - 2;
@@ -205,26 +205,32 @@ class CliquesThrough {
   // The size of a greedy clique of v with its neighbours w >= from, taken in decreasing order
   // of their degree in the whole graph or, when `local`, among those neighbours (better, slower).
   int greedySize(int v, int from, bool local) {
-    greedyClique(graph_, v, from, local ? neighboursByDegree(graph_, v, from) : order_, greedy_);
+    if (local) neighbourhood_ = neighbourhoodOf(graph_, v, from);
+    greedyClique(graph_, v, from, local ? byDegree(*neighbourhood_) : order_, greedy_);
+    if (!local) neighbourhood_.reset();
     return static_cast<int>(greedy_.size()) + 1;
   }
 
   // A maximum clique of v with its neighbours w >= from, scored, unless they are too few to beat
   // the best consensus; its size (0 when skipped). The greedy clique bounds it below, so only
-  // the core of neighbours that can hold a larger one is searched.
-  int scoreClique(int v, int from, bool local) {
+  // the core of neighbours that can hold a larger one is searched, for at most `seconds`: when
+  // the time is up, the greedy clique is scored.
+  int scoreClique(int v, int from, bool local, double seconds) {
     const int lower = greedySize(v, from, local);
     if (lower < 3 || lower < score_.bestSize()) return 0;
+    if (!neighbourhood_) neighbourhood_ = neighbourhoodOf(graph_, v, from);
     int words = 0;
-    cliqueCandidates(graph_, v, from, lower + 1, candidates_, rows_, words);
+    cliqueCandidates(graph_, *neighbourhood_, lower + 1, candidates_, rows_, words);
+    neighbourhood_.reset();
     int size = 0;
     // The exact search only when the core can hold a clique clearly larger than the greedy one:
     // Cliquer is slow on large near-complete cores (30 ms on 505 vertices at 50% outliers),
     // and a clique a few vertices larger changes no consensus (its fit is refitted on it).
     if (static_cast<double>(candidates_.size()) >
-        (1.0 + kCoreSlack) * static_cast<double>(greedy_.size())) {
+            (1.0 + kCoreSlack) * static_cast<double>(greedy_.size()) &&
+        seconds > 0.0) {
       size = certreg_maximum_clique(static_cast<int>(candidates_.size()), rows_.data(), words,
-                                    HUGE_VAL, members_.data());
+                                    seconds, members_.data());
       for (int k = 0; k < size; ++k) members_[k] = candidates_[members_[k]];
     }
     if (size < static_cast<int>(greedy_.size())) {
@@ -239,7 +245,8 @@ class CliquesThrough {
  private:
   const ConsistencyGraph& graph_;
   ConsensusScore& score_;
-  std::vector<int> order_;  // by decreasing degree
+  std::vector<int> order_;                      // by decreasing degree
+  std::optional<Neighbourhood> neighbourhood_;  // of the last local greedySize
   std::vector<int> greedy_, candidates_;
   std::vector<std::uint64_t> rows_;
   std::vector<int> members_;
@@ -330,7 +337,7 @@ std::vector<std::size_t> consensusPoints(const std::vector<Correspondence>& corr
       seed_size = size;
     }
   }
-  int largest = seed < 0 ? 0 : cliques.scoreClique(seed, 0, true);
+  int largest = seed < 0 ? 0 : cliques.scoreClique(seed, 0, true, seconds_left());
   if (largest > 0 && score.bestSize() >= kRigidCliqueFraction * largest) {
     return toCorrespondences(graph, score.best());
   }
@@ -344,9 +351,8 @@ std::vector<std::size_t> consensusPoints(const std::vector<Correspondence>& corr
   }
   // A maximum clique of each vertex's later neighbours, with the vertex: the largest clique whose
   // first vertex it is, so the inliers' clique is among them once its first inlier is reached.
-  // Unlimited searches: the time is checked between vertices.
   for (int v = 0; v < graph.vertices() && seconds_left() > 0.0; ++v)
-    cliques.scoreClique(v, v + 1, false);
+    cliques.scoreClique(v, v + 1, false, seconds_left());
   return toCorrespondences(graph, score.best());
 }
 #endif
