@@ -63,6 +63,7 @@ add_library(certreg
   src/certificate.cpp
   src/dual_bound.cpp
   src/recovery.cpp
+  src/pose_recovery.cpp
 )
 add_library(certreg::certreg ALIAS certreg)
 target_compile_features(certreg PUBLIC cxx_std_17)

@@ -13,7 +13,7 @@
 #include "certreg/so3.hpp"
 #include "dual_bound.hpp"
 #include "form_internals.hpp"
-#include "recovery.hpp"
+#include "pose_recovery.hpp"
 
 namespace certreg {
 
@@ -72,30 +72,27 @@ void setStatus(RegistrationResult& result, RegistrationStatus status, std::strin
   result.reason = std::move(reason);
 }
 
-constexpr int kMinimumEffectiveCount = 7;     // paper sec. 5, after Ramalingam and Taguchi
-constexpr double kNearNullEigenvalue = 1e-8;  // of the normalised Z, for polishing
-// A near-null direction is kept for polishing when this much of it is orthogonal to r~.
-constexpr double kNearNullOrthogonal = 0.5;
-// The uniqueness search: once around the pose, once more if it found a cheaper rotation.
-constexpr int kUniquenessSearches = 2;
+constexpr int kMinimumEffectiveCount = 7;  // paper sec. 5, after Ramalingam and Taguchi
 
 }  // namespace
 
 Registration::Registration(RegistrationSettings settings)
-    : settings_(settings), sdp_solver_(settings.sdp) {}
+    : settings_(settings), sdp_solver_(settings.sdp) {
+  constraints_.A = relaxationConstraints(settings_.relaxation);
+}
 
 RegistrationResult solve(const std::vector<Correspondence>& correspondences,
                          const RegistrationSettings& settings) {
   return Registration(settings).solve(correspondences);
 }
 
-RegistrationResult Registration::solve(const std::vector<Correspondence>& correspondences) {
-  RegistrationResult result;
-  result.relaxation = settings_.relaxation;
-  result.status = RegistrationStatus::kInvalidInput;
+std::optional<QuadraticForm> Registration::accumulate(
+    const std::vector<Correspondence>& correspondences, RegistrationResult& invalid) const {
+  invalid.relaxation = settings_.relaxation;
+  invalid.status = RegistrationStatus::kInvalidInput;
   if (correspondences.empty()) {
-    result.reason = "no correspondences";
-    return result;
+    invalid.reason = "no correspondences";
+    return std::nullopt;
   }
   // Validation and the centroids in one pass over the data.
   CentroidSum centroids(correspondences.size());
@@ -103,19 +100,19 @@ RegistrationResult Registration::solve(const std::vector<Correspondence>& corres
     const Correspondence& c = correspondences[i];
     if (const CorrespondenceError error = validateCorrespondence(c);
         error != CorrespondenceError::kNone) {
-      result.offending_index = i;
-      result.reason = toString(error);
-      return result;
+      invalid.offending_index = i;
+      invalid.reason = toString(error);
+      return std::nullopt;
     }
     centroids.add(c);
   }
   QuadraticFormAccumulator accumulator(centroids.source, centroids.target);
   for (const Correspondence& c : correspondences) accumulator.add(c);
-  return solve(accumulator.form());
+  return accumulator.form();
 }
 
-RegistrationResult Registration::solve(const QuadraticForm& form) {
-  RegistrationResult invalid = resultFor(form, settings_.relaxation);
+bool Registration::acceptable(const QuadraticForm& form, RegistrationResult& invalid) const {
+  invalid = resultFor(form, settings_.relaxation);
   if (form.effective_count < kMinimumEffectiveCount) {
     std::string sum = "m_hat = 3 x " + std::to_string(form.point_count) + " points + 2 x " +
                       std::to_string(form.line_count) + " lines + " +
@@ -126,17 +123,42 @@ RegistrationResult Registration::solve(const QuadraticForm& form) {
     setStatus(invalid, RegistrationStatus::kInvalidInput,
               "too few correspondences: " + sum + " = " + std::to_string(form.effective_count) +
                   " (at least " + std::to_string(kMinimumEffectiveCount) + " needed)");
-    return invalid;
+    return false;
   }
   if (!form.M.allFinite() || !form.source_centre.allFinite() || !form.target_centre.allFinite()) {
     setStatus(invalid, RegistrationStatus::kInvalidInput,
               "values too large: squared distances overflow double precision");
-    return invalid;
+    return false;
   }
-  return solveForm(form);
+  return true;
 }
 
-RegistrationResult Registration::solveForm(const QuadraticForm& form) {
+RegistrationResult Registration::solve(const std::vector<Correspondence>& correspondences) {
+  RegistrationResult invalid;
+  const std::optional<QuadraticForm> form = accumulate(correspondences, invalid);
+  return form ? solve(*form) : invalid;
+}
+
+RegistrationResult Registration::solve(const std::vector<Correspondence>& correspondences,
+                                       const RegistrationResult& previous) {
+  RegistrationResult invalid;
+  const std::optional<QuadraticForm> form = accumulate(correspondences, invalid);
+  return form ? solve(*form, previous) : invalid;
+}
+
+RegistrationResult Registration::solve(const QuadraticForm& form) {
+  RegistrationResult invalid;
+  return acceptable(form, invalid) ? solveForm(form, nullptr) : invalid;
+}
+
+RegistrationResult Registration::solve(const QuadraticForm& form,
+                                       const RegistrationResult& previous) {
+  RegistrationResult invalid;
+  return acceptable(form, invalid) ? solveForm(form, &previous) : invalid;
+}
+
+RegistrationResult Registration::solveForm(const QuadraticForm& form,
+                                           const RegistrationResult* previous) {
   const auto start = std::chrono::steady_clock::now();
   auto elapsed_us = [&] {
     return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start)
@@ -161,6 +183,13 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
     return degenerate("rotation not observable: the cost ignores it");
   }
   const Matrix10d Q = marginal.Q / scale;
+  if (previous) {
+    if (std::optional<RegistrationResult> warm =
+            warmCertified(form, marginal, Q, scale, *previous)) {
+      warm->solve_time_us = elapsed_us();
+      return *std::move(warm);
+    }
+  }
 
   // Relaxation and SDP (D), in passes until one certifies. First to the looser tolerance from
   // the relaxation's start: polishing usually closes the gap from there (and that start saves
@@ -198,119 +227,14 @@ RegistrationResult Registration::solveForm(const QuadraticForm& form) {
 
 namespace {
 
-// The rotation recovered from an SDP solution, its cost f(R) for the normalised Q, and the best
-// estimated bound found for it.
-struct Recovered {
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  long double cost = std::numeric_limits<long double>::infinity();
-  Bound bound;
-};
-
-// Whether the estimated bound would certify the cost, in the normalised units (it decides how
-// far recovery and the uniqueness search go; the certificate itself is proved, certify()).
-bool estimateCertifies(long double cost, const Bound& bound, const RegistrationSettings& settings) {
-  if (!std::isfinite(static_cast<double>(cost))) return false;
-  const long double gap = cost - bound.value;
-  return gap <= settings.certify_relative_gap * cost || gap <= settings.certify_absolute_gap;
-}
-
-// Recovery (eq. 17): the null vector of Z*, dehomogenised, projected onto SO(3) and refined
-// locally, with the multipliers polished for it; when that does not certify, the leading
-// eigenvector of X* (the same at a tight optimum), else the linear solution and the identity,
-// and the solver's own multipliers as well.
-Recovered recoverRotation(const Matrix10d& Q, const SdpProblem& problem,
-                          const SdpSolution& solution, const RegistrationSettings& settings) {
-  const bool have_solution = solution.S.allFinite() && solution.X.allFinite();
-  const bool have_multipliers = have_solution && solution.y.allFinite() &&
-                                solution.y.size() == static_cast<Eigen::Index>(problem.A.size());
-  Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_Z;
-  if (have_solution) eigen_Z.compute(Matrix10d(solution.S));
-  Recovered recovered;
-  auto consider = [&](const Eigen::Matrix3d& candidate) {
-    const Eigen::Matrix3d R = refineRotation(Q, candidate, settings.refinement_iterations);
-    const long double candidate_cost = evaluateExtended(Q, R);
-    if (candidate_cost < recovered.cost) {
-      recovered.cost = candidate_cost;
-      recovered.R = R;
-    }
-  };
-  // The bound for the current rotation (notes sec. 3), from the multipliers polished for it.
-  auto polishedBound = [&] {
-    Bound polished_bound;
-    if (!have_multipliers) return polished_bound;
-    const Vector10d r = homogeneousRotation(recovered.R);
-    std::vector<Vector10d> near_null;
-    const Vector10d r_unit = r.normalized();
-    for (int i = 0; i < 10 && eigen_Z.eigenvalues()(i) <= kNearNullEigenvalue; ++i) {
-      Vector10d u = eigen_Z.eigenvectors().col(i);
-      u -= u.dot(r_unit) * r_unit;
-      if (u.norm() > kNearNullOrthogonal) near_null.push_back(u.normalized());
-    }
-    const Eigen::VectorXd polished = polishMultipliers(Q, problem, solution.y, r, near_null);
-    if (polished.allFinite()) polished_bound = estimatedBound(Q, problem, polished);
-    return polished_bound;
-  };
-  if (have_solution) {
-    if (const auto R = dehomogenise(eigen_Z.eigenvectors().col(0))) consider(*R);
-  }
-  recovered.bound = polishedBound();
-  if (estimateCertifies(recovered.cost, recovered.bound, settings)) return recovered;
-  bool have_candidate = std::isfinite(static_cast<double>(recovered.cost));
-  if (have_solution) {
-    const Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_X(Matrix10d(solution.X));
-    if (const auto R = dehomogenise(eigen_X.eigenvectors().col(9))) {
-      consider(*R);
-      have_candidate = true;
-    }
-  }
-  if (!have_candidate) {
-    if (const auto R = linearRotation(Q)) consider(*R);
-    consider(Eigen::Matrix3d::Identity());
-  }
-  recovered.bound = polishedBound();
-  if (have_multipliers) {
-    const Bound solver_bound = estimatedBound(Q, problem, solution.y);
-    if (solver_bound.value > recovered.bound.value) recovered.bound = solver_bound;
-  }
-  return recovered;
-}
-
-enum class Uniqueness { kUnique, kSecondNullDirection, kTiedRotation };
-
-// Not unique: another rotation reaches the optimal cost within the certificate's tolerance.
-// Searched for when Z has a second null direction (alone not enough: strict complementarity
-// may fail at a unique optimum, and noise-free problems have many), and when the bound does
-// not certify: at two tied minima Z* has two null directions, but an SDP solved to 1e-9 may
-// leave the second eigenvalue above the tolerance. When the search finds a cheaper rotation
-// instead (a loose relaxation), that one becomes the pose, and the search runs once more around
-// it: the pose's own tied twin decides uniqueness, not the dearer rotation it replaced. Of two
-// tied rotations the pose is the cheaper.
-Uniqueness checkUniqueness(const Matrix10d& Q, const RegistrationSettings& settings,
-                           Recovered& recovered) {
-  const double cost_tolerance =
-      std::max(settings.certify_relative_gap * static_cast<double>(recovered.cost),
-               settings.certify_absolute_gap);
-  const bool second_null_direction =
-      recovered.bound.second_eigenvalue <= settings.degeneracy_tolerance;
-  if (!settings.check_uniqueness || !std::isfinite(static_cast<double>(recovered.bound.value)) ||
-      (!second_null_direction && estimateCertifies(recovered.cost, recovered.bound, settings))) {
-    return Uniqueness::kUnique;
-  }
-  for (int search = 0; search < kUniquenessSearches; ++search) {
-    const auto other = cheapestDistinctRotation(Q, recovered.R, settings.refinement_iterations);
-    if (!other) break;
-    const long double other_cost = evaluateExtended(Q, *other);
-    if (other_cost > recovered.cost + cost_tolerance) break;
-    const bool cheaper = other_cost < recovered.cost - cost_tolerance;
-    if (other_cost < recovered.cost) {
-      recovered.R = *other;
-      recovered.cost = other_cost;
-    }
-    if (cheaper) continue;
-    // Tied within the tolerance (the pose now the cheaper of the two).
-    return second_null_direction ? Uniqueness::kSecondNullDirection : Uniqueness::kTiedRotation;
-  }
-  return Uniqueness::kUnique;
+// The pose, its cost and Z's eigenvalues in the caller's units, from a recovered rotation.
+void setPose(const QuadraticForm& form, const MarginalForm& marginal, const Recovered& recovered,
+             double scale, RegistrationResult& result) {
+  result.R_target_source = recovered.R;
+  result.t_target_source = optimalTranslation(form, marginal, recovered.R);
+  result.min_eigenvalue = static_cast<double>(recovered.bound.min_eigenvalue) * scale;
+  result.second_eigenvalue = static_cast<double>(recovered.bound.second_eigenvalue) * scale;
+  result.cost = static_cast<double>(recovered.cost) * scale;
 }
 
 // The status from the uniqueness search, the proved certificate and the solver's status.
@@ -350,14 +274,36 @@ RegistrationResult Registration::certifySolution(const QuadraticForm& form,
   }
   Recovered recovered = recoverRotation(Q, problem, solution, settings_);
   const Uniqueness uniqueness = checkUniqueness(Q, settings_, recovered);
-  result.R_target_source = recovered.R;
-  result.t_target_source = optimalTranslation(form, marginal, recovered.R);
-  result.min_eigenvalue = static_cast<double>(recovered.bound.min_eigenvalue) * scale;
-  result.second_eigenvalue = static_cast<double>(recovered.bound.second_eigenvalue) * scale;
-  result.cost = static_cast<double>(recovered.cost) * scale;
+  setPose(form, marginal, recovered, scale, result);
   certify(form, marginal, problem, recovered.bound.y, scale, recovered.bound.min_eigenvalue,
           result);
   classify(uniqueness, solution.status, result);
+  return result;
+}
+
+std::optional<RegistrationResult> Registration::warmCertified(
+    const QuadraticForm& form, const MarginalForm& marginal, const Matrix10d& Q, double scale,
+    const RegistrationResult& previous) const {
+  if (previous.relaxation != settings_.relaxation ||
+      previous.multipliers.size() != static_cast<Eigen::Index>(constraints_.A.size()) ||
+      !previous.multipliers.allFinite() || !previous.R_target_source.allFinite()) {
+    return std::nullopt;
+  }
+  const Recovered recovered = warmRotation(Q, constraints_, previous.R_target_source,
+                                           previous.multipliers / scale, settings_);
+  // checkUniqueness's condition for no search: the estimate certifies and lambda_2(Z) is clear.
+  if (!estimateCertifies(recovered.cost, recovered.bound, settings_) ||
+      recovered.bound.second_eigenvalue <= settings_.degeneracy_tolerance) {
+    return std::nullopt;
+  }
+  RegistrationResult result = resultFor(form, settings_.relaxation);
+  setPose(form, marginal, recovered, scale, result);
+  certify(form, marginal, constraints_, recovered.bound.y, scale, recovered.bound.min_eigenvalue,
+          result);
+  if (result.certified_by == CertifiedBy::kNone) return std::nullopt;
+  result.sdp_status = SdpStatus::kOptimal;
+  result.warm_started = true;
+  classify(Uniqueness::kUnique, result.sdp_status, result);
   return result;
 }
 
@@ -370,8 +316,8 @@ void Registration::certify(const QuadraticForm& form, const MarginalForm& margin
       provedCostUpperBound(form, result.R_target_source, result.t_target_source);
   long double lower = -std::numeric_limits<long double>::infinity();
   if (y.size() == static_cast<Eigen::Index>(problem.A.size()) && y.allFinite()) {
-    const Eigen::VectorXd y_scaled = y * scale;
-    lower = provedLowerBound(form, marginal, problem.A, y_scaled,
+    result.multipliers = y * scale;
+    lower = provedLowerBound(form, marginal, problem.A, result.multipliers,
                              std::max(0.0L, -min_eigenvalue) * static_cast<long double>(scale));
   }
   // f* <= the pose's cost, so a lower bound clamped to the computed cost stays valid.

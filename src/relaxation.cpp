@@ -74,13 +74,18 @@ std::vector<SparseSymmetricMatrix> rotationConstraints(RelaxationType type) {
   return constraints;
 }
 
+std::vector<SparseSymmetricMatrix> relaxationConstraints(RelaxationType type) {
+  std::vector<SparseSymmetricMatrix> constraints = rotationConstraints(type);
+  SparseSymmetricMatrix homogenisation;  // eq. 46: y^2 = 1
+  homogenisation.entries.push_back({kHomogeneous, kHomogeneous, 1.0});
+  constraints.push_back(homogenisation);
+  return constraints;
+}
+
 SdpProblem buildRelaxation(const Matrix10d& Q, RelaxationType type) {
   SdpProblem problem;
   problem.C = Q;
-  problem.A = rotationConstraints(type);
-  SparseSymmetricMatrix homogenisation;  // eq. 46: y^2 = 1
-  homogenisation.entries.push_back({kHomogeneous, kHomogeneous, 1.0});
-  problem.A.push_back(homogenisation);
+  problem.A = relaxationConstraints(type);
   const Eigen::Index m = static_cast<Eigen::Index>(problem.A.size());
   problem.b = Eigen::VectorXd::Zero(m);
   problem.b(m - 1) = 1.0;

@@ -108,17 +108,16 @@ RobustRegistration::RobustRegistration(RobustSettings settings)
     : settings_(std::move(settings)), registration_(settings_.registration) {}
 
 bool RobustRegistration::graduate(const std::vector<Correspondence>& correspondences,
-                                  const std::vector<double>& c2, Pose& pose, int& iterations,
-                                  std::string& reason) {
+                                  const std::vector<double>& c2, RegistrationResult& last,
+                                  GncCounts& counts, std::string& reason) {
   const std::size_t count = correspondences.size();
-  RegistrationResult current = registration_.solve(correspondences);  // weights 1
-  if (current.status == RegistrationStatus::kInvalidInput) {
-    reason = current.reason;
+  last = registration_.solve(correspondences);  // weights 1
+  if (last.status == RegistrationStatus::kInvalidInput) {
+    reason = last.reason;
     return false;
   }
-  pose = {current.R_target_source, current.t_target_source};
   std::vector<double> r2(count);
-  squaredResiduals(correspondences, pose.R, pose.t, r2);
+  squaredResiduals(correspondences, last.R_target_source, last.t_target_source, r2);
   // The largest mu at which the surrogate is convex at every residual (Yang et al. 2020, Rem. 5).
   double mu = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < count; ++i) {
@@ -143,20 +142,25 @@ bool RobustRegistration::graduate(const std::vector<Correspondence>& corresponde
       weighted.push_back(correspondences[i]);
       weighted.back().weight *= weights[i];
     }
-    current = registration_.solve(weighted);
-    ++iterations;
+    RegistrationResult current = registration_.solve(weighted, last);
+    ++counts.iterations;
     if (current.status == RegistrationStatus::kInvalidInput) break;  // too few weighted: stop
-    pose = {current.R_target_source, current.t_target_source};
-    squaredResiduals(correspondences, pose.R, pose.t, r2);
+    counts.warm_starts += current.warm_started ? 1 : 0;
+    last = std::move(current);
+    squaredResiduals(correspondences, last.R_target_source, last.t_target_source, r2);
     mu *= settings_.mu_factor;
   }
   return true;
 }
 
 RobustResult RobustRegistration::certifyInliers(const std::vector<Correspondence>& correspondences,
-                                                const std::vector<double>& c2, Pose pose) {
+                                                const std::vector<double>& c2,
+                                                const RegistrationResult& start,
+                                                GncCounts& counts) {
   const std::size_t count = correspondences.size();
   RobustResult result;
+  Pose pose{start.R_target_source, start.t_target_source};
+  const RegistrationResult* previous = &start;
   std::vector<double> r2(count);
   selectionResiduals(correspondences, pose.R, pose.t, settings_.anchor_bound, r2);
   std::vector<std::size_t> inliers;
@@ -167,9 +171,12 @@ RobustResult RobustRegistration::certifyInliers(const std::vector<Correspondence
   for (int round = 0; round < kSelectionRounds; ++round) {
     subset.clear();
     for (const std::size_t i : inliers) subset.push_back(correspondences[i]);
-    result.inlier_result = registration_.solve(subset);
+    result.inlier_result = registration_.solve(subset, *previous);
     result.inliers = inliers;
     if (result.inlier_result.status == RegistrationStatus::kInvalidInput) break;
+    ++counts.inlier_solves;
+    counts.warm_starts += result.inlier_result.warm_started ? 1 : 0;
+    previous = &result.inlier_result;
     pose = {result.inlier_result.R_target_source, result.inlier_result.t_target_source};
     selectionResiduals(correspondences, pose.R, pose.t, settings_.anchor_bound, r2);
     std::vector<std::size_t> reselected;
@@ -229,8 +236,8 @@ RobustResult RobustRegistration::solve(const std::vector<Correspondence>& corres
   // correspondence, and GNC on every correspondence when there is no clique candidate (or as a
   // cross-check); the candidate whose certified inlier fit has the lowest TLS cost over every
   // correspondence (the global consensus) is the answer.
-  int iterations = 0;
-  Pose pose;
+  GncCounts counts;
+  RegistrationResult last;
   std::optional<RobustResult> best;
   const auto consider = [&](RobustResult candidate) {
     if (!best || candidate.tls_cost < best->tls_cost) best = std::move(candidate);
@@ -253,17 +260,19 @@ RobustResult RobustRegistration::solve(const std::vector<Correspondence>& corres
         pruned_c2.push_back(c2[i]);
       }
       std::string reason;
-      if (graduate(pruned, pruned_c2, pose, iterations, reason)) {
-        consider(certifyInliers(correspondences, c2, pose));
+      if (graduate(pruned, pruned_c2, last, counts, reason)) {
+        consider(certifyInliers(correspondences, c2, last, counts));
       }
     }
   }
   if (!best || best->status == RegistrationStatus::kDegenerate || settings_.cross_check) {
-    if (!graduate(correspondences, c2, pose, iterations, result.reason)) return finish(result);
-    consider(certifyInliers(correspondences, c2, pose));
+    if (!graduate(correspondences, c2, last, counts, result.reason)) return finish(result);
+    consider(certifyInliers(correspondences, c2, last, counts));
   }
   result = std::move(*best);
-  result.gnc_iterations = iterations;
+  result.gnc_iterations = counts.iterations;
+  result.inlier_solves = counts.inlier_solves;
+  result.warm_starts = counts.warm_starts;
   return finish(result);
 }
 

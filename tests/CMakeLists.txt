@@ -11,7 +11,8 @@ add_executable(certreg_tests
   test_bad_input.cpp
   test_correspondence_file.cpp
   test_certificate.cpp
-  test_robust_registration.cpp)
+  test_robust_registration.cpp
+  test_warm_start.cpp)
 target_link_libraries(certreg_tests PRIVATE certreg::tools certreg_oracle GTest::gtest_main
   certreg_warnings)
 # The accumulation kernels are tested one by one through their internal header.

@@ -485,18 +485,22 @@ TEST(PclEstimator, SeparateInstancesInThreadsGiveTheSerialAnswers) {
     sources.push_back(randomCloud(50, 10 + k));
     targets.push_back(transformed(sources.back(), pclTestPose()));
   }
-  auto solveAll = [&](std::size_t begin, std::size_t step, std::vector<Eigen::Matrix4d>& out) {
+  // Each instance solves the whole sequence: a warm start depends on the estimate before.
+  auto solveAll = [&](std::vector<Eigen::Matrix4d>& out) {
     XyzEstimator estimator;
-    for (std::size_t k = begin; k < sources.size(); k += step) {
+    for (std::size_t k = 0; k < sources.size(); ++k) {
       estimator.estimateRigidTransformation(sources[k], targets[k], out[k]);
     }
   };
-  std::vector<Eigen::Matrix4d> serial(sources.size()), parallel(sources.size());
-  solveAll(0, 1, serial);
+  std::vector<Eigen::Matrix4d> serial(sources.size());
+  solveAll(serial);
+  std::vector<std::vector<Eigen::Matrix4d>> parallel(4, serial);
   std::vector<std::thread> threads;
-  for (std::size_t t = 0; t < 4; ++t) threads.emplace_back([&, t] { solveAll(t, 4, parallel); });
+  for (std::size_t t = 0; t < 4; ++t) threads.emplace_back([&, t] { solveAll(parallel[t]); });
   for (std::thread& thread : threads) thread.join();
-  for (std::size_t k = 0; k < sources.size(); ++k) EXPECT_EQ(serial[k], parallel[k]);
+  for (std::size_t t = 0; t < 4; ++t) {
+    for (std::size_t k = 0; k < sources.size(); ++k) EXPECT_EQ(serial[k], parallel[t][k]);
+  }
 }
 
 TEST(PclPrimitives, PlanesEdgesAndCornersOfABoxAreLabelled) {

@@ -206,6 +206,7 @@ PreparedClouds prepare(const IcpOptions& options, const IcpInputs& inputs) {
 struct StepLog {
   int iterations = 0;
   int certified = 0;
+  int warm = 0;  // certified from the step before's multipliers, no SDP solved
   Eigen::Matrix4d T_target_source = Eigen::Matrix4d::Identity();
   std::chrono::steady_clock::time_point step_start = std::chrono::steady_clock::now();
 };
@@ -224,16 +225,18 @@ void configure(const IcpOptions& options, const PreparedClouds& prepared,
     log.step_start = now;
     ++log.iterations;
     log.certified += certificate.certified() ? 1 : 0;
+    log.warm += certificate.warm_started ? 1 : 0;
     const Eigen::Matrix4d step = certificate.T_target_source();
     if (certificate.status != RegistrationStatus::kInvalidInput && step.allFinite()) {
       log.T_target_source = step * log.T_target_source;
     }
     std::printf(
         "iteration %3d: %7zu correspondences, cost %.6e, %s, %s, "
-        "%.2f ms (estimate %.0f us, of which solve %.0f us)\n",
+        "%.2f ms (estimate %.0f us, of which solve %.0f us%s)\n",
         log.iterations, step_estimator->lastUsedCount(), certificate.cost,
         toString(certificate.status), gapSummary(certificate).c_str(), step_ms,
-        step_estimator->lastEstimateTimeUs(), certificate.solve_time_us);
+        step_estimator->lastEstimateTimeUs(), certificate.solve_time_us,
+        certificate.warm_started ? ", warm" : "");
     if (!certificate.certified() && !certificate.reason.empty()) {
       std::printf("               %s\n", certificate.message().c_str());
     }
@@ -259,8 +262,8 @@ int report(const IcpOptions& options, const IcpInputs& inputs, const PreparedClo
            double fitness, double total_ms) {
   const Eigen::Matrix4d& T = log.T_target_source;
   std::cout << (converged ? "converged" : "did not converge") << " (" << reason << ") after "
-            << log.iterations << " iterations (" << log.certified << " certified), fitness "
-            << fitness << ", " << total_ms << " ms\nT_target_source =\n";
+            << log.iterations << " iterations (" << log.certified << " certified, " << log.warm
+            << " warm), fitness " << fitness << ", " << total_ms << " ms\nT_target_source =\n";
   printMatrix(T);
   if (inputs.truth) {
     std::cout << "known T_target_source =\n";
@@ -288,6 +291,7 @@ int report(const IcpOptions& options, const IcpInputs& inputs, const PreparedClo
                           {"iterations", log.iterations},
                           {"fitness", fitness},
                           {"certified_steps", log.certified},
+                          {"warm_steps", log.warm},
                           {"matching", prepared.like_to_like ? "like" : "nearest"},
                           {"final_certificate", certificateJson(estimator.lastCertificate())}};
     if (inputs.truth) {

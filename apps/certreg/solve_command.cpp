@@ -55,7 +55,8 @@ void printSummary(const std::string& file, const RegistrationResult& result,
   if (robust != nullptr) {
     std::cout << "  inliers " << robust->inliers.size() << " of " << count << ", TLS cost "
               << std::setprecision(10) << robust->tls_cost << ", " << robust->gnc_iterations
-              << " GNC iterations\n";
+              << " GNC iterations, " << robust->warm_starts << " of "
+              << robust->gnc_iterations + robust->inlier_solves << " solves warm\n";
   }
   std::cout.precision(precision);
 }
@@ -105,6 +106,8 @@ int runSolve(const SolveOptions& options) {
         out["inliers"] = robust.inliers;
         out["tls_cost"] = robust.tls_cost;
         out["gnc_iterations"] = robust.gnc_iterations;
+        out["inlier_solves"] = robust.inlier_solves;
+        out["warm_starts"] = robust.warm_starts;
         out["noise_bound"] = options.noise_bound;
         out["anchor_bound"] = options.anchor_bound;
       }

@@ -92,8 +92,16 @@ struct RegistrationResult {
   double min_eigenvalue = kNotComputed;     ///< of the dual matrix Z
   double second_eigenvalue = kNotComputed;  ///< of Z; about zero when the rotation is not unique
   int effective_count = 0;                  ///< m_hat, eq. 18
-  int iterations = 0;                       ///< interior-point iterations (of both SDP passes)
+  int iterations = 0;                       ///< interior-point iterations (of every SDP pass)
+  /// Of the last SDP solved; kOptimal when warm_started (no SDP solved).
   SdpStatus sdp_status = SdpStatus::kNumericalFailure;
+  /// Certified from a previous result's multipliers (Registration::solve with a warm start),
+  /// without solving an SDP.
+  bool warm_started = false;
+  /// The multipliers of the certificate's lower bound, (y, gamma) of the dual (D) in M's units
+  /// (the constraints of relaxationConstraints(relaxation)); empty when no SDP was solved. A warm
+  /// start for a similar problem.
+  Eigen::VectorXd multipliers;
   /// Which test certified the pose; kNone unless the status is kCertified.
   CertifiedBy certified_by = CertifiedBy::kNone;
   double solve_time_us = 0.0;
@@ -121,10 +129,31 @@ class Registration {
   /// overflowed entries is `invalid_input`.
   RegistrationResult solve(const QuadraticForm& form);
 
+  /// Warm-started solves, for sequences of similar problems (ICP or GNC iterations): first the
+  /// rotation of `previous` (a result of this instance's relaxation) is refined locally for the
+  /// new form and previous.multipliers are polished for it (notes sec. 3); when the proved bound
+  /// certifies that pose, with the second eigenvalue of Z clear of zero (the optimum unique), the
+  /// result is returned with warm_started set and no SDP solved: the pose the cold solve would
+  /// certify, with its own proof. Otherwise, or when previous has no multipliers, the cold solve.
+  RegistrationResult solve(const QuadraticForm& form, const RegistrationResult& previous);
+  RegistrationResult solve(const std::vector<Correspondence>& correspondences,
+                           const RegistrationResult& previous);
+
   const RegistrationSettings& settings() const { return settings_; }
 
  private:
-  RegistrationResult solveForm(const QuadraticForm& form);
+  // The form of valid correspondences, or the invalid_input result.
+  std::optional<QuadraticForm> accumulate(const std::vector<Correspondence>& correspondences,
+                                          RegistrationResult& invalid) const;
+  // Whether the form can be solved; else the invalid_input result.
+  bool acceptable(const QuadraticForm& form, RegistrationResult& invalid) const;
+  // The warm start first when previous is given.
+  RegistrationResult solveForm(const QuadraticForm& form, const RegistrationResult* previous);
+  // The warm certificate from previous, when it certifies.
+  std::optional<RegistrationResult> warmCertified(const QuadraticForm& form,
+                                                  const MarginalForm& marginal, const Matrix10d& Q,
+                                                  double scale,
+                                                  const RegistrationResult& previous) const;
   // Recovery and certificate from one SDP solution (everything but the solve time).
   RegistrationResult certifySolution(const QuadraticForm& form, const MarginalForm& marginal,
                                      const Matrix10d& Q, double scale, const SdpProblem& problem,
@@ -137,6 +166,7 @@ class Registration {
 
   RegistrationSettings settings_;
   SdpSolver sdp_solver_;
+  SdpProblem constraints_;  // the relaxation's constraints A alone, for warm starts
 };
 
 /// One-shot convenience: Registration(settings).solve(correspondences).

@@ -22,8 +22,13 @@ const char* toString(RelaxationType type);
 /// independent constraints. Strengthened: 6 + 5 + 9 = 20 matrices; Olsson: 6.
 std::vector<SparseSymmetricMatrix> rotationConstraints(RelaxationType type);
 
+/// The relaxation's constraints: rotationConstraints(type), then the homogenisation
+/// r~_10^2 = 1 (e10 e10^T), whose multiplier is gamma.
+std::vector<SparseSymmetricMatrix> relaxationConstraints(RelaxationType type);
+
 /// The primal SDP of the relaxation (the Shor relaxation of problem P~): minimise <Q, X> over
-/// X PSD with <A_k, X> = 0 for the rotation constraints and X(9,9) = 1 (homogenisation, last).
+/// X PSD with <A_k, X> = 0 for the rotation constraints and X(9,9) = 1 (homogenisation, last):
+/// its constraints are relaxationConstraints(type).
 /// Its dual is (D): S = Q - sum_k y_k A_k - gamma e10 e10^T PSD, gamma = y.back() maximal.
 SdpProblem buildRelaxation(const Matrix10d& Q, RelaxationType type);
 

@@ -82,6 +82,10 @@ struct RobustResult {
   std::vector<std::size_t> inliers;
   double tls_cost = kNotComputed;  ///< sum_i min(r_i^2, c_i^2) at the returned pose
   int gnc_iterations = 0;  ///< weighted solves after the least-squares starts, all candidates
+  int inlier_solves = 0;   ///< least-squares solves on inlier sets, all candidates
+  /// Of the gnc_iterations and inlier_solves, those certified warm from the solve before
+  /// (Registration::solve with a warm start): no SDP solved, the cold solve's answer.
+  int warm_starts = 0;
   /// The certified least-squares solve on the inliers: cost, lower bound, gaps, certificate.
   RegistrationResult inlier_result;
   double solve_time_us = 0.0;
@@ -117,12 +121,20 @@ class RobustRegistration {
     Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
     Eigen::Vector3d t = Eigen::Vector3d::Zero();
   };
-  // GNC from the least-squares pose; false (with the reason) when that solve rejects the input.
+  struct GncCounts {
+    int iterations = 0;
+    int inlier_solves = 0;
+    int warm_starts = 0;
+  };
+  // GNC from the least-squares pose, each weighted solve warm-started from the one before; its
+  // last solve into `last`; false (with the reason) when the first solve rejects the input.
   bool graduate(const std::vector<Correspondence>& correspondences, const std::vector<double>& c2,
-                Pose& pose, int& iterations, std::string& reason);
-  // The certified least-squares solve on the inliers at `pose`, re-selected until stable.
+                RegistrationResult& last, GncCounts& counts, std::string& reason);
+  // The certified least-squares solve on the inliers at start's pose, re-selected until stable,
+  // warm-started from `start` and then from each round's solve.
   RobustResult certifyInliers(const std::vector<Correspondence>& correspondences,
-                              const std::vector<double>& c2, Pose pose);
+                              const std::vector<double>& c2, const RegistrationResult& start,
+                              GncCounts& counts);
 
   RobustSettings settings_;
   Registration registration_;

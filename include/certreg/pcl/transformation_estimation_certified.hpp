@@ -54,6 +54,11 @@ struct MixedWeights {
 /// correspondence rejector; lastCertificate() is then the inliers' certificate and
 /// lastRobustResult() holds the inliers.
 ///
+/// Warm starts (on by default, setWarmStart): each least-squares estimate is first certified
+/// from the last one's multipliers (Registration::solve with a warm start), which skips the SDP
+/// for most steps of a converging ICP loop (lastCertificate().warm_started); it returns what the
+/// cold solve would certify.
+///
 /// Thread safety: the PCL interface is const, but an instance keeps the solver workspace and the
 /// last certificate; calls on one instance are serialised by a mutex (safe, not parallel). Use
 /// one instance per thread to run registrations in parallel. The callback runs on the calling
@@ -122,6 +127,10 @@ class TransformationEstimationCertified
   void clearRobust();
   bool robust() const { return robust_.has_value(); }
 
+  /// Whether least-squares estimates start from the last certificate (default on).
+  void setWarmStart(bool warm_start) { warm_start_ = warm_start; }
+  bool warmStart() const { return warm_start_; }
+
   /// Called with every certificate, for example to log each ICP step.
   void setCertificateCallback(CertificateCallback callback) { callback_ = std::move(callback); }
 
@@ -173,6 +182,7 @@ class TransformationEstimationCertified
 
   mutable std::mutex mutex_;  ///< guards the members below
   mutable Registration registration_;
+  bool warm_start_ = true;
   mutable std::optional<RobustRegistration> robust_;
   mutable RobustResult last_robust_;
   mutable RegistrationResult last_certificate_;

@@ -307,7 +307,8 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
   if (!accumulator) {
     return reject("no finite correspondences (" + std::to_string(skipped) + " skipped)");
   }
-  return registration_.solve(accumulator->form());
+  return warm_start_ ? registration_.solve(accumulator->form(), last_certificate_)
+                     : registration_.solve(accumulator->form());
 }
 
 template <typename PointSource, typename PointTarget, typename Scalar>
