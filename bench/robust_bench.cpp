@@ -6,7 +6,8 @@
 // a rate; success = rotation error below 5 degrees. Point-to-point and point-to-plane (normals
 // from the mesh). Peers: least squares, GNC-TLS with weighted Horn, and TEASER++ when found.
 // Each benchmark solves each of the 20 problems once (Iterations(20)); the counters give the
-// successes, the median rotation error and the median time.
+// successes, the median rotation error and the median time (for certreg also the fraction of
+// its inner solves certified warm).
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Geometry>
@@ -163,9 +164,15 @@ void runCertreg(benchmark::State& state, PrimitiveType type, double anchor_bound
   settings.noise_bound = kNoiseBound;
   settings.anchor_bound = anchor_bound;
   RobustRegistration robust(settings);
+  int warm = 0, solves = 0;
   runProblems(state, type, [&](const Problem& problem) {
-    return robust.solve(problem.correspondences).R_target_source;
+    const RobustResult result = robust.solve(problem.correspondences);
+    warm += result.warm_starts;
+    solves += result.gnc_iterations + result.inlier_solves;
+    return result.R_target_source;
   });
+  // The weighted and inlier solves certified warm from the solve before.
+  if (solves > 0) state.counters["warm_fraction"] = static_cast<double>(warm) / solves;
 }
 
 void BM_Robust_certreg(benchmark::State& state) { runCertreg(state, PrimitiveType::kPoint); }

@@ -5,8 +5,8 @@
 #include <numeric>
 
 // On x86-64 the bit counts are compiled twice, with the popcount instruction and without, the
-// version for the CPU chosen when the library loads; the pair test has an AVX2 version, chosen
-// at run time.
+// version for the CPU chosen when the library loads; the pair test has AVX2 and AVX-512
+// versions, chosen at run time.
 #if defined(__x86_64__) && defined(__GNUC__) && defined(__ELF__)
 #include <immintrin.h>
 #define CERTREG_WITH_POPCNT_CLONE __attribute__((target_clones("popcnt", "default")))
@@ -83,6 +83,40 @@ __attribute__((target("avx2"))) std::uint64_t consistentBitsAvx2(const PairBlock
   }
   return bits;
 }
+
+__attribute__((target("avx512f"))) inline __m512d squaredNorm(__m512d d0, __m512d d1, __m512d d2) {
+  return _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(d0, d0), _mm512_mul_pd(d1, d1)),
+                       _mm512_mul_pd(d2, d2));
+}
+
+// consistentBitsAvx2 eight pairs at a time, the same bits (-left as 0 - left: its zeros may
+// differ in sign only).
+__attribute__((target("avx512f"))) std::uint64_t consistentBitsAvx512(const PairBlock& p) {
+  const __m512d xa0 = _mm512_set1_pd(p.xa[0]), xa1 = _mm512_set1_pd(p.xa[1]),
+                xa2 = _mm512_set1_pd(p.xa[2]);
+  const __m512d ya0 = _mm512_set1_pd(p.ya[0]), ya1 = _mm512_set1_pd(p.ya[1]),
+                ya2 = _mm512_set1_pd(p.ya[2]);
+  const __m512d slack_a = _mm512_set1_pd(p.slack_a), four = _mm512_set1_pd(4.0);
+  const __m512d zero = _mm512_setzero_pd();
+  std::uint64_t bits = 0;
+  for (int k = 0; k < 64; k += 8) {
+    const __m512d sx = squaredNorm(_mm512_sub_pd(_mm512_loadu_pd(p.x[0] + k), xa0),
+                                   _mm512_sub_pd(_mm512_loadu_pd(p.x[1] + k), xa1),
+                                   _mm512_sub_pd(_mm512_loadu_pd(p.x[2] + k), xa2));
+    const __m512d sy = squaredNorm(_mm512_sub_pd(_mm512_loadu_pd(p.y[0] + k), ya0),
+                                   _mm512_sub_pd(_mm512_loadu_pd(p.y[1] + k), ya1),
+                                   _mm512_sub_pd(_mm512_loadu_pd(p.y[2] + k), ya2));
+    const __m512d s = _mm512_add_pd(slack_a, _mm512_loadu_pd(p.slack + k));
+    const __m512d left = _mm512_sub_pd(_mm512_add_pd(sx, sy), _mm512_mul_pd(s, s));
+    // The zero-masked max of every lane: GCC 12's _mm512_max_pd warns of its undefined source.
+    const __m512d margin = _mm512_maskz_max_pd(
+        static_cast<__mmask8>(0xFF), _mm512_sub_pd(zero, left),
+        _mm512_sub_pd(_mm512_mul_pd(_mm512_mul_pd(four, sx), sy), _mm512_mul_pd(left, left)));
+    const __mmask8 consistent = _mm512_cmp_pd_mask(margin, zero, _CMP_GE_OQ);
+    bits |= static_cast<std::uint64_t>(consistent) << k;
+  }
+  return bits;
+}
 #endif
 
 // The pairwise test of the consistency graph over the points in structure-of-arrays form,
@@ -107,7 +141,9 @@ class PairTest {
                          {data_(3, a), data_(4, a), data_(5, a)},
                          data_(6, a)};
 #if CERTREG_HAVE_AVX2_PAIR_TEST
-    std::uint64_t bits = avx2_ ? consistentBitsAvx2(pair) : consistentBits(pair);
+    std::uint64_t bits = avx512_ ? consistentBitsAvx512(pair)
+                         : avx2_ ? consistentBitsAvx2(pair)
+                                 : consistentBits(pair);
 #else
     std::uint64_t bits = consistentBits(pair);
 #endif
@@ -121,6 +157,7 @@ class PairTest {
   Eigen::Matrix<double, 7, Eigen::Dynamic, Eigen::RowMajor> data_;
 #if CERTREG_HAVE_AVX2_PAIR_TEST
   bool avx2_ = __builtin_cpu_supports("avx2");
+  bool avx512_ = __builtin_cpu_supports("avx512f");
 #endif
 };
 

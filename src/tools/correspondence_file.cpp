@@ -1,5 +1,6 @@
 #include "certreg/tools/correspondence_file.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <charconv>
@@ -11,6 +12,7 @@
 #include <istream>
 #include <ostream>
 #include <sstream>
+#include <string_view>
 
 namespace certreg {
 
@@ -19,7 +21,8 @@ namespace {
 // At most this many numbers a line are kept (a line or plane with its weight); more are counted.
 constexpr std::size_t kMaxNumbers = 10;
 
-bool parseWithStrtod(const std::string& token, double& value) {
+bool parseWithStrtod(std::string_view word, double& value) {
+  const std::string token(word);
   errno = 0;
   char* end = nullptr;
   value = std::strtod(token.c_str(), &end);
@@ -30,45 +33,46 @@ bool parseWithStrtod(const std::string& token, double& value) {
 // std::from_chars (correctly rounded, as strtod, and several times faster) for the plain
 // decimal numbers of files; strtod for whatever else it reads (a leading '+', hexadecimal,
 // out-of-range magnitudes), so that the format accepts what it always did.
-bool parseNumber(const std::string& token, double& value) {
-  const char* end = token.data() + token.size();
-  const std::from_chars_result fast = std::from_chars(token.data(), end, value);
+bool parseNumber(std::string_view word, double& value) {
+  const char* end = word.data() + word.size();
+  const std::from_chars_result fast = std::from_chars(word.data(), end, value);
   if (fast.ec == std::errc() && fast.ptr == end) return true;
-  return parseWithStrtod(token, value);
+  return parseWithStrtod(word, value);
 }
 
 // The whitespace that separates words, as for std::istream's >> in the C locale.
 bool isSpace(char c) { return c == ' ' || (c >= '\t' && c <= '\r'); }
 
-// The words of a line in turn, without copying the line.
+// The words of a line in turn, as views into it.
 class Words {
  public:
-  explicit Words(const std::string& line) : line_(line) {}
+  explicit Words(std::string_view line) : line_(line) {}
   // The next word into `word`; false at the end of the line.
-  bool next(std::string& word) {
+  bool next(std::string_view& word) {
     while (at_ < line_.size() && isSpace(line_[at_])) ++at_;
     if (at_ == line_.size()) return false;
     const std::size_t start = at_;
     while (at_ < line_.size() && !isSpace(line_[at_])) ++at_;
-    word.assign(line_, start, at_ - start);
+    word = line_.substr(start, at_ - start);
     return true;
   }
 
  private:
-  const std::string& line_;
+  std::string_view line_;
   std::size_t at_ = 0;
 };
 
-}  // namespace
-
-CorrespondenceFile parseCorrespondences(std::istream& input) {
+// The correspondences of a whole text, line by line (as std::getline splits it).
+CorrespondenceFile parseText(std::string_view text) {
   CorrespondenceFile file;
-  std::string line, keyword, token;
+  std::string_view keyword, token;
   int line_number = 0;
-  while (std::getline(input, line)) {
+  for (std::size_t start = 0; start < text.size();) {
+    const std::size_t newline = std::min(text.find('\n', start), text.size());
+    std::string_view line = text.substr(start, newline - start);
+    start = newline + 1;
     ++line_number;
-    if (const auto hash = line.find('#'); hash != std::string::npos) line.erase(hash);
-    Words words(line);
+    Words words(line.substr(0, line.find('#')));
     if (!words.next(keyword)) continue;
     std::array<double, kMaxNumbers> numbers{};
     std::size_t count = 0;
@@ -76,7 +80,7 @@ CorrespondenceFile parseCorrespondences(std::istream& input) {
       double value = 0.0;
       if (!parseNumber(token, value)) {
         file.error_line = line_number;
-        file.error = "not a number: '" + token + "'";
+        file.error = "not a number: '" + std::string(token) + "'";
         return file;
       }
       if (count < kMaxNumbers) numbers[count] = value;
@@ -94,13 +98,14 @@ CorrespondenceFile parseCorrespondences(std::istream& input) {
       type = PrimitiveType::kPlane;
     } else {
       file.error_line = line_number;
-      file.error = "unknown correspondence type '" + keyword + "' (expected point, line or plane)";
+      file.error = "unknown correspondence type '" + std::string(keyword) +
+                   "' (expected point, line or plane)";
       return file;
     }
     if (count != required && count != required + 1) {
       file.error_line = line_number;
-      file.error = "'" + keyword + "' takes " + std::to_string(required) + " numbers and an " +
-                   "optional weight, got " + std::to_string(count);
+      file.error = "'" + std::string(keyword) + "' takes " + std::to_string(required) +
+                   " numbers and an " + "optional weight, got " + std::to_string(count);
       return file;
     }
     Correspondence c;
@@ -113,6 +118,14 @@ CorrespondenceFile parseCorrespondences(std::istream& input) {
     file.line_numbers.push_back(line_number);
   }
   return file;
+}
+
+}  // namespace
+
+CorrespondenceFile parseCorrespondences(std::istream& input) {
+  std::ostringstream text;
+  text << input.rdbuf();
+  return parseText(text.str());
 }
 
 CorrespondenceFile readCorrespondenceFile(const std::string& path) {
