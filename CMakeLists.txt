@@ -8,6 +8,7 @@ option(CERTREG_BUILD_PCL "Build certreg::pcl, the PCL adapter, and certreg icp (
 option(CERTREG_SANITIZE "Build our targets with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(CERTREG_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
 option(CERTREG_BUILD_BENCHMARKS "Build certreg_bench (Google Benchmark; SDPA peer when found)" OFF)
+option(CERTREG_BUILD_PYTHON "Build the Python module certreg._core (pip install . sets it)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -132,6 +133,10 @@ endif()
 
 if(CERTREG_BUILD_FUZZERS)
   add_subdirectory(fuzz)
+endif()
+
+if(CERTREG_BUILD_PYTHON)
+  add_subdirectory(python)
 endif()
 
 include(CMakePackageConfigHelpers)

@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages certreg builds and tests with (run as root); skips what is there.
+# (The Python package's build tools, scikit-build-core and pybind11, come from PyPI through pip.)
 # With --hardening, also what scripts/check.sh needs (clang, libFuzzer, clang-tidy, clang-format);
 # with --benchmarks, Google Benchmark and the SDPA peer (docs/benchmarks.md).
 set -euo pipefail
 packages=(build-essential cmake ninja-build libeigen3-dev libgtest-dev libcli11-dev
-          nlohmann-json3-dev libpcl-dev libcliquer-dev)
+          nlohmann-json3-dev libpcl-dev libcliquer-dev python3-dev python3-venv)
 for option in "$@"; do
   case "$option" in
     --hardening) packages+=(clang libclang-rt-14-dev clang-tidy clang-format) ;;

@@ -112,7 +112,6 @@ Uniqueness checkUniqueness(const Matrix10d& Q, const RegistrationSettings& setti
   return Uniqueness::kUnique;
 }
 
-
 Recovered warmRotation(const Matrix10d& Q, const SdpProblem& problem,
                        const Eigen::Matrix3d& R_start, const Eigen::VectorXd& y_start,
                        const RegistrationSettings& settings) {

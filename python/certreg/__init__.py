@@ -1,0 +1,18 @@
+"""certreg: certifiably globally optimal 3D registration.
+
+The rigid transform T_target_source that minimises the summed squared distances of measured
+points to model primitives (points, lines, planes, information matrices), found by the
+Lagrangian dual of Briales & Gonzalez-Jimenez (CVPR 2017) and proved globally optimal by a
+rigorous lower bound.
+
+    import certreg
+    result = certreg.solve(points=(x, y), planes=(x2, y2, normals))
+    if result.certified:
+        use(result.T)
+
+Arrays are (N, 3) (float64; float32 and strided arrays are converted), weights (N,).
+"""
+
+from ._core import Result, RobustResult, __version__, load, solve, solve_robust
+
+__all__ = ["Result", "RobustResult", "__version__", "load", "solve", "solve_robust"]
