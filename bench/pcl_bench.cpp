@@ -78,7 +78,17 @@ void runStep(benchmark::State& state, const Estimator& estimator) {
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
 
+// The certified steps cold, as from a fresh estimator: a warm start would certify the repeated
+// problem from the step before (BM_Step_CertifiedPointToPlaneWarm).
 void BM_Step_CertifiedPointToPlane(benchmark::State& state) {
+  certreg::TransformationEstimationCertified<Point, Point> estimator;
+  estimator.setMetric(certreg::Metric::kPointToPlane);
+  estimator.setWarmStart(false);
+  runStep(state, estimator);
+  state.counters["certified"] = estimator.lastCertificate().certified() ? 1 : 0;
+}
+
+void BM_Step_CertifiedPointToPlaneWarm(benchmark::State& state) {
   certreg::TransformationEstimationCertified<Point, Point> estimator;
   estimator.setMetric(certreg::Metric::kPointToPlane);
   runStep(state, estimator);
@@ -96,6 +106,7 @@ void BM_Step_PclPointToPlaneLM(benchmark::State& state) {
 void BM_Step_CertifiedPointToPoint(benchmark::State& state) {
   certreg::TransformationEstimationCertified<Point, Point> estimator;
   estimator.setMetric(certreg::Metric::kPointToPoint);
+  estimator.setWarmStart(false);
   runStep(state, estimator);
   state.counters["certified"] = estimator.lastCertificate().certified() ? 1 : 0;
 }
@@ -105,6 +116,10 @@ void BM_Step_PclPointToPointSVD(benchmark::State& state) {
 }
 
 BENCHMARK(BM_Step_CertifiedPointToPlane)
+    ->RangeMultiplier(10)
+    ->Range(1000, 100000)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Step_CertifiedPointToPlaneWarm)
     ->RangeMultiplier(10)
     ->Range(1000, 100000)
     ->Unit(benchmark::kMicrosecond);

@@ -13,6 +13,40 @@
 
 namespace certreg {
 
+namespace detail {
+
+// Point-to-plane terms gathered in blocks for QuadraticFormAccumulator::addPointToPlanes, whose
+// batch kernel sums them about four times faster than addPointToPlane one at a time.
+class PlaneBlock {
+ public:
+  static constexpr Eigen::Index kTerms = 256;
+
+  // One term; the block must not be full (flush it when full() says so).
+  void add(const Eigen::Vector3d& x, const Eigen::Vector3d& y, const Eigen::Vector3d& normal,
+           double weight) {
+    x_.col(size_) = x;
+    y_.col(size_) = y;
+    normals_.col(size_) = normal;
+    weights_(size_) = weight;
+    ++size_;
+  }
+  bool full() const { return size_ == kTerms; }
+
+  void flush(QuadraticFormAccumulator& accumulator) {
+    if (size_ == 0) return;
+    accumulator.addPointToPlanes(x_.leftCols(size_), y_.leftCols(size_), normals_.leftCols(size_),
+                                 weights_.head(size_));
+    size_ = 0;
+  }
+
+ private:
+  Eigen::Matrix<double, 3, kTerms> x_, y_, normals_;
+  Eigen::Matrix<double, kTerms, 1> weights_;
+  Eigen::Index size_ = 0;
+};
+
+}  // namespace detail
+
 template <typename PointSource, typename PointTarget, typename Scalar>
 TransformationEstimationCertified<PointSource, PointTarget, Scalar>::
     TransformationEstimationCertified(const RegistrationSettings& settings)
@@ -239,6 +273,7 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
     double weight;
   };
   std::optional<QuadraticFormAccumulator> accumulator;
+  detail::PlaneBlock planes;                 // the plane terms, summed a block at a time
   std::vector<Correspondence> robust_input;  // robust mode: the used terms ...
   std::vector<std::size_t> robust_pair;      // ... and the pair each came from
   std::size_t used = 0;
@@ -297,10 +332,12 @@ RegistrationResult TransformationEstimationCertified<PointSource, PointTarget, S
                                     term.direction * (1.0 / std::sqrt(squared_norm)), term.weight);
         break;
       case PrimitiveType::kPlane:
-        accumulator->addPointToPlane(term.x, term.y, term.direction, term.weight / squared_norm);
+        planes.add(term.x, term.y, term.direction, term.weight / squared_norm);
+        if (planes.full()) planes.flush(*accumulator);
         break;
     }
   }
+  if (accumulator) planes.flush(*accumulator);
   last_used_ = used;
   last_skipped_ = skipped;
   if (robust_ && !robust_input.empty()) return solveRobust(robust_input, robust_pair);
