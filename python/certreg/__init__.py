@@ -11,8 +11,14 @@ rigorous lower bound.
         use(result.T)
 
 Arrays are (N, 3) (float64; float32 and strided arrays are converted), weights (N,).
+certreg.icp runs PCL's IterativeClosestPoint with the certified step on (N, 3) clouds.
 """
 
-from ._core import Result, RobustResult, __version__, load, solve, solve_robust
+from ._core import Result, RobustResult, __version__, has_icp, load, solve, solve_robust
 
-__all__ = ["Result", "RobustResult", "__version__", "load", "solve", "solve_robust"]
+__all__ = ["Result", "RobustResult", "__version__", "has_icp", "load", "solve", "solve_robust"]
+
+if has_icp:  # built with PCL (the default)
+    from ._core import IcpResult, icp
+
+    __all__ += ["IcpResult", "icp"]

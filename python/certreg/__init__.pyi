@@ -4,3 +4,6 @@ from ._core import __version__ as __version__
 from ._core import load as load
 from ._core import solve as solve
 from ._core import solve_robust as solve_robust
+from ._core import IcpResult as IcpResult
+from ._core import has_icp as has_icp
+from ._core import icp as icp

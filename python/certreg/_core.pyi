@@ -74,6 +74,41 @@ class RobustResult(Result):
     def warm_starts(self) -> int:
         """Inner solves certified from the previous one's multipliers (no SDP solved)."""
 
+class IcpResult:
+    """An ICP run with the certified step in every iteration."""
+
+    @property
+    def T(self) -> np.ndarray:
+        """T_target_source, 4 x 4: the steps composed in double."""
+    converged: bool
+    converged_reason: str
+    iterations: int
+    certified_steps: int
+    warm_steps: int
+    fitness: float
+    final_certificate: Result
+
+has_icp: bool
+
+def icp(
+    source: ArrayLike,
+    target: ArrayLike,
+    *,
+    target_normals: Optional[ArrayLike] = None,
+    metric: str = "plane",
+    max_distance: float = 1.0,
+    max_iterations: int = 50,
+    init: Optional[ArrayLike] = None,
+    normal_k: int = 20,
+    epsilon: float = 1e-8,
+) -> IcpResult:
+    """PCL's IterativeClosestPoint with the certified step: source (N, 3) onto target (M, 3).
+
+    metric "plane" uses target normals (M, 3), estimated from normal_k neighbours when not
+    given; "point" is point-to-point. init is a 4 x 4 rigid guess of T_target_source.
+    Raises ValueError for bad shapes, non-finite points and bad options. The GIL is released.
+    """
+
 def solve(
     points: Optional[Tuple[ArrayLike, ArrayLike]] = None,
     lines: Optional[Tuple[ArrayLike, ArrayLike, ArrayLike]] = None,

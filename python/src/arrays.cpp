@@ -75,6 +75,10 @@ Eigen::Vector3d row(const DoubleArray& array, py::ssize_t k) {
 
 }  // namespace
 
+DoubleArray pointsArray(const py::handle& object, const std::string& name, py::ssize_t rows) {
+  return checkedArray(object, name, {3}, rows);
+}
+
 Correspondence Group::at(py::ssize_t k) const {
   const double weight = weighted ? weights.data()[k] : 1.0;
   if (information) {

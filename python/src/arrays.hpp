@@ -34,6 +34,10 @@ struct Group {
   Correspondence at(py::ssize_t k) const;
 };
 
+/// `object` as a float64 array of shape (N, 3) (rows -1 for any N, else exactly rows);
+/// ValueError naming it otherwise.
+DoubleArray pointsArray(const py::handle& object, const std::string& name, py::ssize_t rows);
+
 /// The groups given (None skipped), their shapes checked: ValueError on a bad shape or length.
 std::vector<Group> readGroups(const py::object& points, const py::object& lines,
                               const py::object& planes, const py::object& information,

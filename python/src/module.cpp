@@ -13,6 +13,9 @@
 #include <string>
 
 #include "arrays.hpp"
+#ifdef CERTREG_PYTHON_WITH_PCL
+#include "icp.hpp"
+#endif
 #include "certreg/certreg.hpp"
 #include "certreg/tools/correspondence_file.hpp"
 #include "certreg/version.hpp"
@@ -262,6 +265,35 @@ void defineCertificate(Class& cls, Of of) {
       .def_property_readonly("reason", [of](const Bound& r) { return of(r).message(); });
 }
 
+#ifdef CERTREG_PYTHON_WITH_PCL
+IcpOutcome icpArrays(const py::object& source, const py::object& target,
+                     const py::object& target_normals, const std::string& metric,
+                     double max_distance, int max_iterations, const py::object& init, int normal_k,
+                     double epsilon) {
+  const DoubleArray source_points = pointsArray(source, "source", -1);
+  const DoubleArray target_points = pointsArray(target, "target", -1);
+  std::optional<DoubleArray> normals;
+  if (!target_normals.is_none()) {
+    normals = pointsArray(target_normals, "target_normals", target_points.shape(0));
+  }
+  IcpOptions options;
+  options.metric = metric;
+  options.max_distance = max_distance;
+  options.max_iterations = max_iterations;
+  options.normal_k = normal_k;
+  options.epsilon = epsilon;
+  if (!init.is_none()) {
+    const DoubleArray matrix = DoubleArray::ensure(init);
+    if (!matrix || matrix.ndim() != 2 || matrix.shape(0) != 4 || matrix.shape(1) != 4) {
+      PyErr_Clear();
+      throw py::value_error("init must be a 4 x 4 array");
+    }
+    options.init = Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(matrix.data());
+  }
+  return runIcp(source_points, target_points, normals, options);
+}
+#endif
+
 }  // namespace
 
 }  // namespace certreg::python
@@ -317,6 +349,39 @@ PYBIND11_MODULE(_core, m) {
         py::arg("cross_check") = false, py::arg("relaxation") = "strengthened",
         "Registration under outliers: GNC-TLS with clique pruning, then the certified least\n"
         "squares on the inliers (docs/robust.md). noise_bound: one or one a correspondence.");
+#ifdef CERTREG_PYTHON_WITH_PCL
+  py::class_<IcpOutcome>(m, "IcpResult", "An ICP run with the certified step; see certreg.icp.")
+      .def_property_readonly(
+          "T", [](const IcpOutcome& r) { return r.T_target_source; },
+          "T_target_source, 4 x 4: every step composed in double")
+      .def_readonly("converged", &IcpOutcome::converged)
+      .def_readonly("converged_reason", &IcpOutcome::converged_reason)
+      .def_readonly("iterations", &IcpOutcome::iterations)
+      .def_readonly("certified_steps", &IcpOutcome::certified_steps)
+      .def_readonly("warm_steps", &IcpOutcome::warm_steps)
+      .def_readonly("fitness", &IcpOutcome::fitness)
+      .def_readonly("final_certificate", &IcpOutcome::final_certificate)
+      .def("__repr__", [](const IcpOutcome& r) {
+        return std::string("<certreg.IcpResult ") +
+               (r.converged ? "converged (" : "not converged (") + r.converged_reason + ") after " +
+               std::to_string(r.iterations) + " iterations, " + std::to_string(r.certified_steps) +
+               " certified, " + std::to_string(r.warm_steps) + " warm" +
+               formatted(", fitness %.6g>", r.fitness);
+      });
+  m.def("icp", &icpArrays, py::arg("source"), py::arg("target"), py::kw_only(),
+        py::arg("target_normals") = py::none(), py::arg("metric") = "plane",
+        py::arg("max_distance") = 1.0, py::arg("max_iterations") = 50, py::arg("init") = py::none(),
+        py::arg("normal_k") = 20, py::arg("epsilon") = 1e-8,
+        "PCL's IterativeClosestPoint with the certified step: source (N, 3) onto target (M, 3).\n"
+        "metric \"plane\" (target normals, estimated from normal_k neighbours when not given) or\n"
+        "\"point\"; init a 4 x 4 rigid guess. The GIL is released.");
+#endif
+  m.attr("has_icp") =
+#ifdef CERTREG_PYTHON_WITH_PCL
+      true;
+#else
+      false;
+#endif
   m.def("load", &loadFile, py::arg("path"),
         "A correspondence file as keyword arguments of solve: solve(**load(path)).");
 }

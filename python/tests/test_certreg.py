@@ -241,3 +241,65 @@ def test_repr_names_the_status_and_the_gap():
     text = repr(certreg.solve(**problem))
     assert text.startswith("<certreg.Result certified, cost ")
     assert "relative_gap" in text and "m_hat 23" in text
+
+
+def smooth_surface(rng, count):
+    """Points of z = 0.3 sin(2x) cos(1.5y) + 0.2 x^2 over [-1, 1]^2 and their normals."""
+    x, y = rng.uniform(-1, 1, count), rng.uniform(-1, 1, count)
+    z = 0.3 * np.sin(2 * x) * np.cos(1.5 * y) + 0.2 * x * x
+    normals = np.stack([-(0.6 * np.cos(2 * x) * np.cos(1.5 * y) + 0.4 * x),
+                        0.45 * np.sin(2 * x) * np.sin(1.5 * y), np.ones(count)], axis=1)
+    return np.stack([x, y, z], axis=1), normals / np.linalg.norm(normals, axis=1, keepdims=True)
+
+
+@pytest.mark.skipif(not certreg.has_icp, reason="built without PCL")
+@pytest.mark.parametrize("metric", ["plane", "point"])
+def test_icp_recovers_a_known_pose_with_certified_steps(metric):
+    rng = np.random.default_rng(10)
+    target, _ = smooth_surface(rng, 4000)
+    angle, axis = 0.08, np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    R = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+    t = np.array([0.04, -0.02, 0.03])
+    source = (target - t) @ R  # T_target_source maps source onto target
+    result = certreg.icp(source, target, metric=metric, max_distance=0.3, max_iterations=60)
+    assert result.converged, result
+    assert result.certified_steps == result.iterations > 1
+    assert result.final_certificate.certified
+    assert geodesic_deg(result.T[:3, :3], R) < 0.05
+    assert np.linalg.norm(result.T[:3, 3] - t) < 1e-3
+    assert "certified" in repr(result)
+
+
+@pytest.mark.skipif(not certreg.has_icp, reason="built without PCL")
+def test_icp_with_given_normals_and_an_initial_guess():
+    rng = np.random.default_rng(11)
+    target, normals = smooth_surface(rng, 3000)
+    t = np.array([0.3, 0.0, 0.0])
+    source = target - t
+    init = np.eye(4)
+    init[:3, 3] = [0.28, 0.0, 0.0]
+    result = certreg.icp(source.astype(np.float32), target, target_normals=normals, init=init,
+                         max_distance=0.1)
+    assert result.converged and result.final_certificate.certified
+    assert np.linalg.norm(result.T[:3, 3] - t) < 1e-3
+
+
+@pytest.mark.skipif(not certreg.has_icp, reason="built without PCL")
+def test_icp_bad_input_raises_value_error():
+    rng = np.random.default_rng(12)
+    cloud, _ = smooth_surface(rng, 100)
+    with pytest.raises(ValueError, match=r"source must have shape \(N, 3\)"):
+        certreg.icp(cloud[:, :2], cloud)
+    bad = cloud.copy()
+    bad[7, 2] = np.inf
+    with pytest.raises(ValueError, match=r"target\[7\]: non-finite value"):
+        certreg.icp(cloud, bad)
+    with pytest.raises(ValueError, match="metric must be"):
+        certreg.icp(cloud, cloud, metric="mixed")
+    with pytest.raises(ValueError, match="target_normals has 5 rows, 100 expected"):
+        certreg.icp(cloud, cloud, target_normals=np.ones((5, 3)))
+    with pytest.raises(ValueError, match="init must be a rigid"):
+        certreg.icp(cloud, cloud, init=2 * np.eye(4))
+    with pytest.raises(ValueError, match="max_distance"):
+        certreg.icp(cloud, cloud, max_distance=0.0)
