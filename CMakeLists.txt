@@ -97,20 +97,21 @@ set_target_properties(certreg_tools PROPERTIES POSITION_INDEPENDENT_CODE ON EXPO
 # The PCL adapter: a TransformationEstimation and primitive classification, instantiated here
 # for the common point types.
 if(CERTREG_BUILD_PCL)
-  set(CERTREG_PCL_COMPONENTS common kdtree search registration)
+  set(CERTREG_PCL_COMPONENTS common kdtree search registration features filters)
   find_package(PCL 1.10 REQUIRED COMPONENTS ${CERTREG_PCL_COMPONENTS})
   add_library(certreg_pcl
     src/pcl/transformation_estimation_certified.cpp
     src/pcl/primitives.cpp
     src/pcl/correspondence_estimation_by_primitive.cpp
-    src/pcl/feature_registration.cpp)
+    src/pcl/feature_registration.cpp
+    src/pcl/cloud_alignment.cpp)
   add_library(certreg::pcl ALIAS certreg_pcl)
   # GCC 12 reports false array-bounds positives in Eigen's SSE loads inside PCL's SVD estimator
   # (ICP's default, instantiated with the refinement).
   set_source_files_properties(src/pcl/feature_registration.cpp PROPERTIES
     COMPILE_OPTIONS $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>)
   target_link_libraries(certreg_pcl PUBLIC certreg pcl_common pcl_kdtree pcl_search
-    pcl_registration PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
+    pcl_registration PRIVATE pcl_features pcl_filters $<BUILD_INTERFACE:certreg_warnings>)
   set_target_properties(certreg_pcl PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME pcl)
 endif()
 

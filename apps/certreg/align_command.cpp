@@ -1,13 +1,8 @@
 // certreg align: global registration of two clouds with no initial guess: voxel downsampling,
 // normals, FPFH features, matching, the robust certified estimate (certreg::FeatureRegistration),
 // ICP with the certified step.
-#include <pcl/common/common.h>
 #include <pcl/common/transforms.h>
 #include <pcl/console/print.h>
-#include <pcl/features/fpfh_omp.h>
-#include <pcl/features/normal_3d_omp.h>
-#include <pcl/filters/filter.h>
-#include <pcl/filters/voxel_grid.h>
 #include <pcl/io/pcd_io.h>
 
 #include <chrono>
@@ -20,7 +15,7 @@
 #include <string>
 
 #include "certificate_json.hpp"
-#include "certreg/pcl/feature_registration.hpp"
+#include "certreg/pcl/cloud_alignment.hpp"
 #include "certreg/so3.hpp"
 #include "cloud_io.hpp"
 #include "commands.hpp"
@@ -31,27 +26,11 @@ namespace certreg::app {
 namespace {
 
 using Cloud = pcl::PointCloud<pcl::PointNormal>;
-using Features = pcl::PointCloud<pcl::FPFHSignature33>;
-
-// Defaults in voxels, the voxel in the clouds' own scale: the larger bounding-box diagonal
-// over kVoxelsPerDiagonal.
-constexpr double kVoxelsPerDiagonal = 40.0;
-constexpr double kNormalRadiusVoxels = 2.0;
-constexpr double kFeatureRadiusVoxels = 5.0;
-constexpr double kNoiseBoundVoxels = 1.5;  // independently sampled points: up to ~1.7 voxels
-constexpr double kIcpDistanceVoxels = 1.5;
 
 struct AlignOptions {
   std::string source;
   std::string target;
-  double voxel = 0.0;  // 0: derived (the other lengths too)
-  double normal_radius = 0.0;
-  double feature_radius = 0.0;
-  double noise_bound = 0.0;
-  FeatureMatching matching = FeatureMatching::kMutual;
-  int k_best = 3;
-  int icp_iterations = 30;
-  double icp_distance = 0.0;
+  CloudAlignmentSettings settings;  // lengths 0: derived
   std::string truth;
   std::string output;
   bool json = false;
@@ -60,12 +39,6 @@ struct AlignOptions {
 int fail(const std::string& message) {
   std::cerr << "certreg align: " << message << "\n";
   return 2;
-}
-
-double diagonal(const Cloud& cloud) {
-  pcl::PointNormal low, high;
-  pcl::getMinMax3D(cloud, low, high);
-  return (high.getVector3fMap() - low.getVector3fMap()).cast<double>().norm();
 }
 
 // Times the stages and prints one line for each.
@@ -96,44 +69,7 @@ std::string format(const char* pattern, double a, double b = 0.0, double c = 0.0
   return text;
 }
 
-Cloud::Ptr downsampled(const Cloud& cloud, double voxel) {
-  auto finite = std::make_shared<Cloud>();
-  for (const pcl::PointNormal& point : cloud) {
-    if (pcl::isXYZFinite(point)) finite->push_back(point);
-  }
-  pcl::VoxelGrid<pcl::PointNormal> grid;
-  grid.setInputCloud(finite);
-  const auto leaf = static_cast<float>(voxel);
-  grid.setLeafSize(leaf, leaf, leaf);
-  auto out = std::make_shared<Cloud>();
-  grid.filter(*out);
-  return out;
-}
-
-// The cloud's normals, and only the points that have one: fewer than three neighbours within the
-// radius leave a NaN normal, whose FPFH pair angles would be NaN (cast to a histogram bin).
-Cloud::Ptr withNormals(const Cloud::Ptr& cloud, double radius) {
-  pcl::NormalEstimationOMP<pcl::PointNormal, pcl::PointNormal> normals;
-  normals.setInputCloud(cloud);
-  normals.setRadiusSearch(radius);
-  normals.compute(*cloud);
-  auto out = std::make_shared<Cloud>();
-  pcl::Indices kept;
-  pcl::removeNaNNormalsFromPointCloud(*cloud, *out, kept);
-  return out;
-}
-
-Features::Ptr fpfh(const Cloud::Ptr& cloud, double radius) {
-  pcl::FPFHEstimationOMP<pcl::PointNormal, pcl::PointNormal, pcl::FPFHSignature33> estimation;
-  estimation.setInputCloud(cloud);
-  estimation.setInputNormals(cloud);
-  estimation.setRadiusSearch(radius);
-  auto features = std::make_shared<Features>();
-  estimation.compute(*features);
-  return features;
-}
-
-int runAlign(AlignOptions options) {
+int runAlign(const AlignOptions& options) {
   pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
   Stages stages;
   std::optional<LoadedCloud> source, target;
@@ -154,72 +90,41 @@ int runAlign(AlignOptions options) {
                   static_cast<double>(target->finite_points));
   });
   if (!failed.empty()) return fail(failed);
-  const double size = std::max(diagonal(*source->cloud), diagonal(*target->cloud));
-  if (!(size > 0.0)) return fail("the clouds have no extent");
-  if (options.voxel == 0.0) options.voxel = size / kVoxelsPerDiagonal;
-  const double voxel = options.voxel;
-  if (options.normal_radius == 0.0) options.normal_radius = kNormalRadiusVoxels * voxel;
-  if (options.feature_radius == 0.0) options.feature_radius = kFeatureRadiusVoxels * voxel;
-  if (options.noise_bound == 0.0) options.noise_bound = kNoiseBoundVoxels * voxel;
-  if (options.icp_distance == 0.0) options.icp_distance = kIcpDistanceVoxels * voxel;
-
-  Cloud::Ptr source_down, target_down;
-  stages.run("downsample", [&] {
-    source_down = downsampled(*source->cloud, voxel);
-    target_down = downsampled(*target->cloud, voxel);
-    return format("voxel %.4g: source %.0f points, target %.0f", voxel,
-                  static_cast<double>(source_down->size()),
-                  static_cast<double>(target_down->size()));
-  });
-  stages.run("normals", [&] {
-    source_down = withNormals(source_down, options.normal_radius);
-    target_down = withNormals(target_down, options.normal_radius);
-    return format("radius %.4g: source %.0f points with one, target %.0f", options.normal_radius,
-                  static_cast<double>(source_down->size()),
-                  static_cast<double>(target_down->size()));
-  });
-  Features::Ptr source_features, target_features;
-  stages.run("features", [&] {
-    source_features = fpfh(source_down, options.feature_radius);
-    target_features = fpfh(target_down, options.feature_radius);
-    return format("FPFH, radius %.4g", options.feature_radius);
-  });
-
-  FeatureRegistration<pcl::PointNormal, pcl::PointNormal, pcl::FPFHSignature33> registration;
-  registration.setInputSource(source_down);
-  registration.setInputTarget(target_down);
-  registration.setSourceFeatures(source_features);
-  registration.setTargetFeatures(target_features);
-  registration.setMatching(options.matching);
-  registration.setKBest(options.k_best);
-  registration.setNoiseBound(options.noise_bound);
-  registration.setRefinement(options.icp_iterations, options.icp_distance);
-  Cloud aligned;
-  registration.align(aligned);
-  const FeatureRegistrationTimes& times = registration.lastTimes();
-  const RobustResult& robust = registration.lastRobustResult();
+  const CloudAlignmentResult alignment =
+      alignClouds(*source->cloud, *target->cloud, options.settings);
+  if (alignment.robust.status == RegistrationStatus::kInvalidInput) {
+    return fail(alignment.diagonal > 0.0 ? "no robust estimate: " + alignment.reason
+                                         : alignment.reason);
+  }
+  const CloudAlignmentSettings& used = alignment.settings;
+  const CloudAlignmentTimes& times = alignment.times;
+  const auto count = [](std::size_t n) { return static_cast<double>(n); };
+  stages.record("downsample", times.downsample_ms,
+                format("voxel %.4g: source %.0f points, target %.0f", used.voxel,
+                       count(alignment.downsampled_source_points),
+                       count(alignment.downsampled_target_points)));
+  stages.record("normals", times.normals_ms,
+                format("radius %.4g: source %.0f points with one, target %.0f", used.normal_radius,
+                       count(alignment.source_points), count(alignment.target_points)));
+  stages.record("features", times.features_ms, format("FPFH, radius %.4g", used.feature_radius));
   stages.record("matching", times.matching_ms,
-                format("%.0f matches", static_cast<double>(registration.lastMatchCount())) +
-                    (options.matching == FeatureMatching::kMutual ? ", mutual" : ", k best"));
-  stages.record("robust", times.robust_ms,
-                format("%.0f inliers, noise bound %.4g", static_cast<double>(robust.inliers.size()),
-                       options.noise_bound) +
-                    ", " + toString(robust.status));
-  if (robust.status == RegistrationStatus::kInvalidInput) {
-    return fail("no robust estimate: " + registration.lastReason());
+                format("%.0f matches", count(alignment.matches)) +
+                    (used.matching == FeatureMatching::kMutual ? ", mutual" : ", k best"));
+  const RobustResult& robust = alignment.robust;
+  stages.record(
+      "robust", times.robust_ms,
+      format("%.0f inliers, noise bound %.4g", count(robust.inliers.size()), used.noise_bound) +
+          ", " + toString(robust.status));
+  const RegistrationResult& final_certificate = alignment.final_certificate;
+  if (used.icp_iterations > 0) {
+    stages.record(
+        "icp", times.icp_ms,
+        format("at most %.0f iterations, distance %.4g", used.icp_iterations, used.icp_distance) +
+            ", last step " + toString(final_certificate.status));
   }
-  const RegistrationResult final_certificate = options.icp_iterations > 0
-                                                   ? registration.lastRefinementResult()
-                                                   : robust.asRegistrationResult();
-  if (options.icp_iterations > 0) {
-    stages.record("icp", times.refinement_ms,
-                  format("at most %.0f iterations, distance %.4g", options.icp_iterations,
-                         options.icp_distance) +
-                      ", last step " + toString(final_certificate.status));
-  }
-  const Eigen::Matrix4d T = registration.lastTransformation();
-  const bool converged = registration.hasConverged();
-  std::cout << (converged ? "converged" : "did not converge: " + registration.lastReason())
+  const Eigen::Matrix4d& T = alignment.T_target_source;
+  const bool converged = alignment.converged;
+  std::cout << (converged ? "converged" : "did not converge: " + alignment.reason)
             << "\nT_target_source =\n";
   for (int i = 0; i < 4; ++i) {
     std::printf("  %14.9f %14.9f %14.9f %14.9f\n", T(i, 0), T(i, 1), T(i, 2), T(i, 3));
@@ -231,7 +136,8 @@ int runAlign(AlignOptions options) {
     translation_error = (T.topRightCorner<3, 1>() - truth->topRightCorner<3, 1>()).norm();
     std::printf(
         "error against the known pose: rotation %.3f deg, translation %.4g (%.2f%% of %.4g)\n",
-        rotation_error, translation_error, 100.0 * translation_error / size, size);
+        rotation_error, translation_error, 100.0 * translation_error / alignment.diagonal,
+        alignment.diagonal);
   }
   if (!options.output.empty()) {
     Cloud moved;
@@ -244,11 +150,11 @@ int runAlign(AlignOptions options) {
     nlohmann::json out = {{"transformation", matrixJson(T)},
                           {"converged", converged},
                           {"inliers", robust.inliers.size()},
-                          {"correspondences", registration.lastMatchCount()},
+                          {"correspondences", alignment.matches},
                           {"robust_certificate", certificateJson(robust.asRegistrationResult())},
                           {"final_certificate", certificateJson(final_certificate)},
-                          {"voxel", voxel},
-                          {"noise_bound", options.noise_bound},
+                          {"voxel", used.voxel},
+                          {"noise_bound", used.noise_bound},
                           {"stage_times_ms", stages.times()}};
     if (truth) {
       out["rotation_error_deg"] = rotation_error;
@@ -267,35 +173,37 @@ Command addAlignCommand(CLI::App& app) {
   command->add_option("source", options->source, "Cloud to move (PCD or PLY)")->required();
   command->add_option("target", options->target, "Cloud to align to")->required();
   command
-      ->add_option("--voxel", options->voxel,
+      ->add_option("--voxel", options->settings.voxel,
                    "Downsampling voxel; default: the larger bounding-box diagonal / 40")
       ->check(positiveFinite());
-  command->add_option("--normal-radius", options->normal_radius, "Default: 2 voxels")
-      ->check(positiveFinite());
-  command->add_option("--feature-radius", options->feature_radius, "FPFH radius; default: 5 voxels")
+  command->add_option("--normal-radius", options->settings.normal_radius, "Default: 2 voxels")
       ->check(positiveFinite());
   command
-      ->add_option("--noise-bound", options->noise_bound,
+      ->add_option("--feature-radius", options->settings.feature_radius,
+                   "FPFH radius; default: 5 voxels")
+      ->check(positiveFinite());
+  command
+      ->add_option("--noise-bound", options->settings.noise_bound,
                    "Largest distance of an inlier match; default: 1.5 voxels")
       ->check(positiveFinite());
   const std::map<std::string, FeatureMatching> matchings = {{"mutual", FeatureMatching::kMutual},
                                                             {"kbest", FeatureMatching::kKBest}};
   command
-      ->add_option("--matching", options->matching,
+      ->add_option("--matching", options->settings.matching,
                    "Feature matches: mutual nearest neighbours, or each source feature's k best")
       ->transform(CLI::CheckedTransformer(matchings).description(""))
       ->type_name("mutual|kbest")
       ->default_str("mutual");
-  command->add_option("--k", options->k_best, "Target features per source one with kbest")
+  command->add_option("--k", options->settings.k_best, "Target features per source one with kbest")
       ->check(CLI::Range(1, 100))
       ->capture_default_str();
   command
-      ->add_option("--icp-iterations", options->icp_iterations,
+      ->add_option("--icp-iterations", options->settings.icp_iterations,
                    "ICP iterations with the certified step after the robust estimate (0: none)")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
   command
-      ->add_option("--icp-distance", options->icp_distance,
+      ->add_option("--icp-distance", options->settings.icp_distance,
                    "ICP correspondence distance at most; default: 1.5 voxels")
       ->check(positiveFinite());
   command->add_option("--truth", options->truth, "Known 4x4 T_target_source, to report the error");

@@ -207,6 +207,7 @@ struct StepLog {
   int iterations = 0;
   int certified = 0;
   int warm = 0;  // certified from the step before's multipliers, no SDP solved
+  nlohmann::json steps = nlohmann::json::array();  // each step's certificate in brief
   Eigen::Matrix4d T_target_source = Eigen::Matrix4d::Identity();
   std::chrono::steady_clock::time_point step_start = std::chrono::steady_clock::now();
 };
@@ -226,6 +227,11 @@ void configure(const IcpOptions& options, const PreparedClouds& prepared,
     ++log.iterations;
     log.certified += certificate.certified() ? 1 : 0;
     log.warm += certificate.warm_started ? 1 : 0;
+    log.steps.push_back({{"correspondences", step_estimator->lastUsedCount()},
+                         {"status", toString(certificate.status)},
+                         {"cost", certificate.cost},
+                         {"relative_gap", certificate.relative_gap},
+                         {"warm", certificate.warm_started}});
     const Eigen::Matrix4d step = certificate.T_target_source();
     if (certificate.status != RegistrationStatus::kInvalidInput && step.allFinite()) {
       log.T_target_source = step * log.T_target_source;
@@ -293,7 +299,8 @@ int report(const IcpOptions& options, const IcpInputs& inputs, const PreparedClo
                           {"certified_steps", log.certified},
                           {"warm_steps", log.warm},
                           {"matching", prepared.like_to_like ? "like" : "nearest"},
-                          {"final_certificate", certificateJson(estimator.lastCertificate())}};
+                          {"final_certificate", certificateJson(estimator.lastCertificate())},
+                          {"steps", log.steps}};
     if (inputs.truth) {
       out["rotation_error_deg"] =
           geodesicAngle(T.topLeftCorner<3, 3>(), inputs.truth->topLeftCorner<3, 3>()) * 180.0 /

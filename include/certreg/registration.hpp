@@ -99,8 +99,8 @@ struct RegistrationResult {
   /// without solving an SDP.
   bool warm_started = false;
   /// The multipliers of the certificate's lower bound, (y, gamma) of the dual (D) in M's units
-  /// (the constraints of relaxationConstraints(relaxation)); empty when no SDP was solved. A warm
-  /// start for a similar problem.
+  /// (the constraints of relaxationConstraints(relaxation)); empty when no bound was computed
+  /// (invalid input, or degenerate before the SDP). A warm start for a similar problem.
   Eigen::VectorXd multipliers;
   /// Which test certified the pose; kNone unless the status is kCertified.
   CertifiedBy certified_by = CertifiedBy::kNone;
