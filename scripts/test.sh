@@ -11,7 +11,7 @@ ctest --test-dir build --output-on-failure --no-tests=error -j2
 # The Python package, as a user installs it, and its tests against the CLI's answers.
 rm -rf build/venv
 /usr/bin/python3 -m venv build/venv
-build/venv/bin/pip install --quiet . pytest
+build/venv/bin/pip install --quiet ".[test]"
 (cd build && CERTREG_CLI="$PWD/apps/certreg" venv/bin/python -m pytest -q ../python/tests)
 # The installed package: find_package(certreg) from a separate project, built and run.
 cmake --install build --prefix build/install > /dev/null

@@ -11,7 +11,9 @@ rigorous lower bound.
         use(result.T)
 
 Arrays are (N, 3) (float64; float32 and strided arrays are converted), weights (N,).
-certreg.icp runs PCL's IterativeClosestPoint with the certified step on (N, 3) clouds.
+certreg.icp runs PCL's IterativeClosestPoint with the certified step on (N, 3) clouds,
+certreg.align registers two clouds with no initial guess, certreg.read_cloud reads PCD and PLY
+files, and python -m certreg.view draws a registration.
 """
 
 from ._core import Result, RobustResult, __version__, has_icp, load, solve, solve_robust
@@ -19,6 +21,13 @@ from ._core import Result, RobustResult, __version__, has_icp, load, solve, solv
 __all__ = ["Result", "RobustResult", "__version__", "has_icp", "load", "solve", "solve_robust"]
 
 if has_icp:  # built with PCL (the default)
-    from ._core import IcpResult, icp
+    from ._core import AlignResult, IcpResult, align, icp
 
-    __all__ += ["IcpResult", "icp"]
+    __all__ += ["AlignResult", "IcpResult", "align", "icp", "read_cloud"]
+
+    def read_cloud(path):
+        """The finite points of a PCD or PLY file, (N, 3) float64, and their normals (N, 3) or
+        None. ValueError with the reason when the file cannot be read."""
+        from ._io import read_cloud as read  # PCL's readers load VTK: only when asked
+
+        return read(str(path))

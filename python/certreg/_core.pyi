@@ -109,6 +109,44 @@ def icp(
     Raises ValueError for bad shapes, non-finite points and bad options. The GIL is released.
     """
 
+class AlignResult:
+    """A global registration of two clouds with no initial guess."""
+
+    T: np.ndarray
+    """T_target_source, 4 x 4."""
+    converged: bool
+    """The robust estimate certified and, with ICP, ICP converged."""
+    reason: str
+    inliers: int
+    matches: int
+    robust_certificate: RobustResult
+    final_certificate: Result
+    """The last ICP step's certificate, or the robust estimate's without ICP."""
+    voxel: float
+    noise_bound: float
+    stage_times_ms: dict
+
+def align(
+    source: ArrayLike,
+    target: ArrayLike,
+    *,
+    voxel: Optional[float] = None,
+    normal_radius: Optional[float] = None,
+    feature_radius: Optional[float] = None,
+    noise_bound: Optional[float] = None,
+    matching: str = "mutual",
+    k: int = 3,
+    icp_iterations: int = 30,
+    icp_distance: Optional[float] = None,
+) -> AlignResult:
+    """Global registration with no initial guess, as certreg align: source (N, 3) onto target
+    (M, 3) by voxel downsampling, normals, FPFH matches ("mutual" nearest neighbours or each
+    source feature's k best, "kbest"), the robust certified estimate and ICP with the certified
+    step. Lengths None are derived: voxel = the larger bounding-box diagonal / 40, normal_radius
+    2 voxels, feature_radius 5, noise_bound and icp_distance 1.5. Raises ValueError for bad
+    shapes, non-finite points, bad settings and clouds without extent. The GIL is released.
+    """
+
 def solve(
     points: Optional[Tuple[ArrayLike, ArrayLike]] = None,
     lines: Optional[Tuple[ArrayLike, ArrayLike, ArrayLike]] = None,

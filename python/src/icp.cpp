@@ -1,34 +1,17 @@
 #include "icp.hpp"
 
 #include <pcl/features/normal_3d_omp.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
 #include <pcl/registration/icp.h>
 
 #include <memory>
 #include <string>
 
 #include "certreg/pcl/transformation_estimation_certified.hpp"
+#include "clouds.hpp"
 
 namespace certreg::python {
 
 namespace {
-
-using Cloud = pcl::PointCloud<pcl::PointNormal>;
-
-// An (N, 3) array as a cloud; ValueError when a point is not finite.
-Cloud::Ptr cloudOf(const DoubleArray& points, const char* name) {
-  auto cloud = std::make_shared<Cloud>();
-  cloud->resize(static_cast<std::size_t>(points.shape(0)));
-  for (py::ssize_t k = 0; k < points.shape(0); ++k) {
-    const Eigen::Map<const Eigen::Vector3d> point(points.data() + 3 * k);
-    if (!point.allFinite()) {
-      throw py::value_error(std::string(name) + "[" + std::to_string(k) + "]: non-finite value");
-    }
-    (*cloud)[static_cast<std::size_t>(k)].getVector3fMap() = point.cast<float>();
-  }
-  return cloud;
-}
 
 const char* convergedReason(
     pcl::IterativeClosestPoint<pcl::PointNormal, pcl::PointNormal, float>& icp) {

@@ -1,4 +1,4 @@
-// certreg._core: certreg.solve, certreg.solve_robust and certreg.load on numpy arrays.
+// certreg._core: certreg.solve, solve_robust, load, icp and align on numpy arrays.
 
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
@@ -11,9 +11,11 @@
 #include <cstdio>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "arrays.hpp"
 #ifdef CERTREG_PYTHON_WITH_PCL
+#include "align.hpp"
 #include "icp.hpp"
 #endif
 #include "certreg/certreg.hpp"
@@ -47,24 +49,33 @@ Registration& registrationFor(RelaxationType relaxation) {
 
 // A group of planes in one batch (QuadraticFormAccumulator::addPointToPlanes), each weight
 // divided by |n|^2 for the distance: when every row is valid and every |n|^2 finite and
-// positive; else false, nothing added (the rows one by one then find the error).
+// positive; else false, nothing added (the rows one by one then find the error). One pass
+// checks the rows and computes the weights.
 bool addPlanes(const Group& group, QuadraticFormAccumulator& accumulator) {
-  const Eigen::Map<const Eigen::Matrix3Xd> x(group.x.data(), 3, group.count);
-  const Eigen::Map<const Eigen::Matrix3Xd> y(group.y.data(), 3, group.count);
-  const Eigen::Map<const Eigen::Matrix3Xd> normals(group.third.data(), 3, group.count);
-  Eigen::VectorXd weights =
-      group.weighted
-          ? Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(group.weights.data(), group.count))
-          : Eigen::VectorXd::Ones(group.count);
-  const Eigen::ArrayXd squared_norms = normals.colwise().squaredNorm().transpose();
-  // NaN fails every comparison: the finite tests of x, y, n and w are in these.
-  const bool valid = x.allFinite() && y.allFinite() && (weights.array() >= 0.0).all() &&
-                     (squared_norms > 0.0).all() &&
-                     (squared_norms < std::numeric_limits<double>::infinity()).all() &&
-                     (weights.array() < std::numeric_limits<double>::infinity()).all();
+  thread_local std::vector<double> weights;
+  weights.resize(static_cast<std::size_t>(group.count));
+  const double* x = group.x.data();
+  const double* y = group.y.data();
+  const double* n = group.third.data();
+  const double* w = group.weighted ? group.weights.data() : nullptr;
+  constexpr double kInfinity = std::numeric_limits<double>::infinity();
+  bool valid = true;
+  for (py::ssize_t k = 0; k < group.count; ++k, x += 3, y += 3, n += 3) {
+    const double squared_norm = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+    const double weight = w ? w[k] : 1.0;
+    // NaN fails every comparison: x - x is 0 for finite x only.
+    const double finite_check = (x[0] - x[0]) + (x[1] - x[1]) + (x[2] - x[2]) + (y[0] - y[0]) +
+                                (y[1] - y[1]) + (y[2] - y[2]);
+    valid &= finite_check == 0.0 && squared_norm > 0.0 && squared_norm < kInfinity &&
+             weight >= 0.0 && weight < kInfinity;
+    weights[static_cast<std::size_t>(k)] = weight / squared_norm;
+  }
   if (!valid) return false;
-  weights.array() /= squared_norms;
-  accumulator.addPointToPlanes(x, y, normals, weights);
+  const Eigen::Map<const Eigen::Matrix3Xd> xs(group.x.data(), 3, group.count);
+  const Eigen::Map<const Eigen::Matrix3Xd> ys(group.y.data(), 3, group.count);
+  const Eigen::Map<const Eigen::Matrix3Xd> normals(group.third.data(), 3, group.count);
+  accumulator.addPointToPlanes(xs, ys, normals,
+                               Eigen::Map<const Eigen::VectorXd>(weights.data(), group.count));
   return true;
 }
 
@@ -292,6 +303,52 @@ IcpOutcome icpArrays(const py::object& source, const py::object& target,
   }
   return runIcp(source_points, target_points, normals, options);
 }
+
+// A length argument: None derives it (0 for alignClouds), else a positive finite number.
+double lengthOf(const py::object& value, const char* name) {
+  if (value.is_none()) return 0.0;
+  const double length = value.cast<double>();
+  if (!(length > 0.0) || !std::isfinite(length)) {
+    throw py::value_error(std::string(name) + " must be a positive finite number or None");
+  }
+  return length;
+}
+
+CloudAlignmentResult alignArrays(const py::object& source, const py::object& target,
+                                 const py::object& voxel, const py::object& normal_radius,
+                                 const py::object& feature_radius, const py::object& noise_bound,
+                                 const std::string& matching, int k, int icp_iterations,
+                                 const py::object& icp_distance) {
+  CloudAlignmentSettings settings;
+  settings.voxel = lengthOf(voxel, "voxel");
+  settings.normal_radius = lengthOf(normal_radius, "normal_radius");
+  settings.feature_radius = lengthOf(feature_radius, "feature_radius");
+  settings.noise_bound = lengthOf(noise_bound, "noise_bound");
+  settings.icp_distance = lengthOf(icp_distance, "icp_distance");
+  if (matching == "mutual") {
+    settings.matching = FeatureMatching::kMutual;
+  } else if (matching == "kbest") {
+    settings.matching = FeatureMatching::kKBest;
+  } else {
+    throw py::value_error("matching must be \"mutual\" or \"kbest\", got \"" + matching + "\"");
+  }
+  if (k < 1) throw py::value_error("k must be at least 1");
+  if (icp_iterations < 0) throw py::value_error("icp_iterations must be at least 0");
+  settings.k_best = k;
+  settings.icp_iterations = icp_iterations;
+  return runAlign(pointsArray(source, "source", -1), pointsArray(target, "target", -1), settings);
+}
+
+py::dict stageTimes(const CloudAlignmentTimes& times) {
+  py::dict out;
+  out["downsample"] = times.downsample_ms;
+  out["normals"] = times.normals_ms;
+  out["features"] = times.features_ms;
+  out["matching"] = times.matching_ms;
+  out["robust"] = times.robust_ms;
+  out["icp"] = times.icp_ms;
+  return out;
+}
 #endif
 
 }  // namespace
@@ -375,6 +432,41 @@ PYBIND11_MODULE(_core, m) {
         "PCL's IterativeClosestPoint with the certified step: source (N, 3) onto target (M, 3).\n"
         "metric \"plane\" (target normals, estimated from normal_k neighbours when not given) or\n"
         "\"point\"; init a 4 x 4 rigid guess. The GIL is released.");
+  py::class_<CloudAlignmentResult>(m, "AlignResult",
+                                   "A global registration of two clouds; see certreg.align.")
+      .def_readonly("T", &CloudAlignmentResult::T_target_source, "T_target_source, 4 x 4")
+      .def_readonly("converged", &CloudAlignmentResult::converged,
+                    "the robust estimate certified and, with ICP, ICP converged")
+      .def_readonly("reason", &CloudAlignmentResult::reason, "why not converged; empty if it did")
+      .def_property_readonly(
+          "inliers", [](const CloudAlignmentResult& r) { return r.robust.inliers.size(); },
+          "the robust estimate's inlier matches")
+      .def_readonly("matches", &CloudAlignmentResult::matches, "feature matches")
+      .def_readonly("robust_certificate", &CloudAlignmentResult::robust)
+      .def_readonly("final_certificate", &CloudAlignmentResult::final_certificate,
+                    "the last ICP step's, or the robust estimate's without ICP")
+      .def_property_readonly("voxel",
+                             [](const CloudAlignmentResult& r) { return r.settings.voxel; })
+      .def_property_readonly("noise_bound",
+                             [](const CloudAlignmentResult& r) { return r.settings.noise_bound; })
+      .def_property_readonly("stage_times_ms",
+                             [](const CloudAlignmentResult& r) { return stageTimes(r.times); })
+      .def("__repr__", [](const CloudAlignmentResult& r) {
+        return std::string("<certreg.AlignResult ") +
+               (r.converged ? "converged" : "not converged: " + r.reason) + ", " +
+               std::to_string(r.robust.inliers.size()) + " inliers of " +
+               std::to_string(r.matches) + " matches, final step " +
+               toString(r.final_certificate.status) + ">";
+      });
+  m.def("align", &alignArrays, py::arg("source"), py::arg("target"), py::kw_only(),
+        py::arg("voxel") = py::none(), py::arg("normal_radius") = py::none(),
+        py::arg("feature_radius") = py::none(), py::arg("noise_bound") = py::none(),
+        py::arg("matching") = "mutual", py::arg("k") = 3, py::arg("icp_iterations") = 30,
+        py::arg("icp_distance") = py::none(),
+        "Global registration with no initial guess, as certreg align: source (N, 3) onto target\n"
+        "(M, 3) by voxel downsampling, normals, FPFH matches, the robust certified estimate and\n"
+        "ICP with the certified step. Lengths None: derived from the voxel (the larger\n"
+        "bounding-box diagonal / 40). The GIL is released.");
 #endif
   m.attr("has_icp") =
 #ifdef CERTREG_PYTHON_WITH_PCL

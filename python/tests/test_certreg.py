@@ -194,6 +194,15 @@ def test_bad_input_raises_value_error_with_the_reason():
         certreg.solve(points=(x, y), point_weights=np.ones(3))
     with pytest.raises(ValueError, match=r"planes\[0\]: zero plane normal"):
         certreg.solve(points=(x, y), planes=(x[:1], y[:1], np.zeros((1, 3))))
+    # The batched planes: each kind of bad row found, at its index.
+    normals = rng.normal(size=(10, 3))
+    for which, value in ((0, np.inf), (1, np.nan), (2, np.nan)):  # x, y, n
+        bad_plane = [x.copy(), y.copy(), normals.copy()]
+        bad_plane[which][6, 2] = value
+        with pytest.raises(ValueError, match=r"planes\[6\]: non-finite value"):
+            certreg.solve(planes=tuple(bad_plane))
+    with pytest.raises(ValueError, match=r"planes\[5\]: negative weight"):
+        certreg.solve(planes=(x, y, normals), plane_weights=np.r_[np.ones(5), -1.0, np.ones(4)])
     with pytest.raises(ValueError, match="too few correspondences"):
         certreg.solve(points=(x[:2], y[:2]))
     with pytest.raises(ValueError, match="no correspondences"):
@@ -233,6 +242,12 @@ def test_robust_solve_finds_the_inliers_under_outliers():
     assert "inliers" in repr(result)
     least_squares = certreg.solve(points=(x, y))
     assert geodesic_deg(least_squares.R, R) > 5.0  # the outliers do break plain least squares
+    # One bound a correspondence, all equal: the same answer.
+    per_correspondence = certreg.solve_robust(points=(x, y), noise_bound=np.full(200, 0.03))
+    assert np.array_equal(per_correspondence.inliers, result.inliers)
+    assert np.array_equal(per_correspondence.R, result.R)
+    with pytest.raises(ValueError, match="noise_bounds has 3 values"):
+        certreg.solve_robust(points=(x, y), noise_bound=np.full(3, 0.03))
 
 
 def test_repr_names_the_status_and_the_gap():
@@ -303,3 +318,110 @@ def test_icp_bad_input_raises_value_error():
         certreg.icp(cloud, cloud, init=2 * np.eye(4))
     with pytest.raises(ValueError, match="max_distance"):
         certreg.icp(cloud, cloud, max_distance=0.0)
+
+
+DEMO_SOURCE, DEMO_TARGET = ROOT / "data" / "scene_source.pcd", ROOT / "data" / "scene_target.pcd"
+
+
+def demo_pose():
+    return np.loadtxt(ROOT / "data" / "scene_pose.txt", comments="#")
+
+
+def run_cli_json(*arguments):
+    """The JSON object that ends the output of a certreg command."""
+    output = subprocess.run([CLI, *arguments, "--json"], check=True, capture_output=True,
+                            text=True).stdout
+    return json.loads(output.strip().splitlines()[-1])
+
+
+@pytest.mark.skipif(not certreg.has_icp, reason="built without PCL")
+def test_read_cloud_reads_the_demo_scans_and_reports_bad_files(tmp_path):
+    source, normals = certreg.read_cloud(DEMO_SOURCE)
+    assert source.shape == (9618, 3) and source.dtype == np.float64 and normals is None
+    assert np.isfinite(source).all()
+    with pytest.raises(ValueError, match="cannot open file"):
+        certreg.read_cloud(tmp_path / "missing.pcd")
+    (tmp_path / "bad.pcd").write_text("not a cloud\n")
+    with pytest.raises(ValueError, match="cannot read file"):
+        certreg.read_cloud(tmp_path / "bad.pcd")
+
+
+@pytest.mark.skipif(not certreg.has_icp, reason="built without PCL")
+def test_align_registers_the_demo_scans_with_no_guess_as_the_cli_does():
+    source, _ = certreg.read_cloud(DEMO_SOURCE)
+    target, _ = certreg.read_cloud(DEMO_TARGET)
+    truth = demo_pose()
+    result = certreg.align(source, target)
+    assert result.converged, result
+    assert result.final_certificate.certified and result.robust_certificate.certified
+    assert 0 < result.inliers <= result.matches
+    assert geodesic_deg(result.T[:3, :3], truth[:3, :3]) < 1.0
+    assert np.linalg.norm(result.T[:3, 3] - truth[:3, 3]) < 0.3  # 1% of the size
+    assert set(result.stage_times_ms) == {"downsample", "normals", "features", "matching",
+                                          "robust", "icp"}
+    cli = run_cli_json("align", str(DEMO_SOURCE), str(DEMO_TARGET))
+    assert cli["inliers"] == result.inliers and cli["correspondences"] == result.matches
+    assert np.allclose(np.array(cli["transformation"]), result.T, atol=1e-7)
+    assert cli["voxel"] == pytest.approx(result.voxel, rel=1e-12)
+    # Rotated 120 degrees about z first: still found without a guess.
+    c, s = np.cos(2.0944), np.sin(2.0944)
+    turn = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    turned = certreg.align(source @ turn.T, target.astype(np.float32))
+    assert turned.converged and turned.final_certificate.certified
+    assert geodesic_deg(turned.T[:3, :3] @ turn, truth[:3, :3]) < 1.0
+    # Without ICP, the final certificate is the robust estimate's.
+    coarse = certreg.align(source, target, icp_iterations=0)
+    assert coarse.converged and coarse.stage_times_ms["icp"] == 0.0
+    assert coarse.final_certificate.cost == coarse.robust_certificate.cost
+    assert geodesic_deg(coarse.T[:3, :3], truth[:3, :3]) < 10.0
+
+
+@pytest.mark.skipif(not certreg.has_icp, reason="built without PCL")
+def test_align_bad_input_raises_value_error():
+    rng = np.random.default_rng(13)
+    cloud, _ = smooth_surface(rng, 200)
+    with pytest.raises(ValueError, match=r"source must have shape \(N, 3\)"):
+        certreg.align(cloud[:, :2], cloud)
+    bad = cloud.copy()
+    bad[3, 0] = np.nan
+    with pytest.raises(ValueError, match=r"target\[3\]: non-finite value"):
+        certreg.align(cloud, bad)
+    with pytest.raises(ValueError, match="voxel must be a positive"):
+        certreg.align(cloud, cloud, voxel=-1.0)
+    with pytest.raises(ValueError, match="matching must be"):
+        certreg.align(cloud, cloud, matching="best")
+    with pytest.raises(ValueError, match="no extent"):
+        certreg.align(np.zeros((10, 3)), np.zeros((10, 3)))
+
+
+@pytest.mark.skipif(not certreg.has_icp, reason="built without PCL")
+def test_view_draws_the_clouds_before_and_after_a_cli_result(tmp_path):
+    pytest.importorskip("matplotlib", reason="certreg.view needs matplotlib (pip install .[test])")
+    from certreg import view
+
+    result_file = tmp_path / "icp.txt"
+    output = subprocess.run([CLI, "icp", str(DEMO_SOURCE), str(DEMO_TARGET), "--metric", "plane",
+                             "--max-distance", "0.5", "--json"], check=True, capture_output=True,
+                            text=True).stdout
+    result_file.write_text(output)
+    result = view.read_result(result_file)
+    assert len(result["steps"]) == result["iterations"] > 1
+    assert all(step["status"] == "certified" for step in result["steps"])
+    assert result["steps"][0]["cost"] > result["steps"][-1]["cost"]
+    picture = tmp_path / "demo.png"
+    subprocess.run([view.sys.executable, "-m", "certreg.view", str(DEMO_SOURCE), str(DEMO_TARGET),
+                    "--json", str(result_file), "-o", str(picture)], check=True)
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # The "after" row draws the source moved by the result's transformation.
+    source, _ = certreg.read_cloud(DEMO_SOURCE)
+    target, _ = certreg.read_cloud(DEMO_TARGET)
+    T = np.array(result["transformation"])
+    figure = view.draw(source, target, T, result, max_points=len(source))
+    axes = figure.axes
+    assert len(axes) == 9  # before, after, the steps
+    moved = source @ T[:3, :3].T + T[:3, 3]
+    drawn = axes[3].collections[1].get_offsets()
+    assert np.allclose(np.sort(drawn[:, 0]), np.sort(moved[:, 0]))
+    failed = subprocess.run([view.sys.executable, "-m", "certreg.view", str(tmp_path / "none.pcd"),
+                             str(DEMO_TARGET), "-o", str(picture)], capture_output=True, text=True)
+    assert failed.returncode == 2 and "cannot open file" in failed.stderr
