@@ -1,7 +1,9 @@
 // certreg_bench: the SDP solve beside SDPA on the same SDPs at the same accuracy, the whole
-// solve for m = 10 to 10^6 correspondences, and point-to-plane accumulation throughput.
+// solve for m = 10 to 10^6 correspondences, point-to-plane accumulation throughput, and the C++
+// work of certreg.solve on 1000 planes.
 #include <benchmark/benchmark.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -232,6 +234,36 @@ void BM_AccumulatePointToPlanes(benchmark::State& state) {
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()) * state.range(0));
 }
 BENCHMARK(BM_AccumulatePointToPlanes)->Arg(100000)->Arg(1000000)->Unit(benchmark::kMillisecond);
+
+// What certreg.solve(planes=(x, y, n)) does in C++ (bench/python_bench.py times the Python call
+// on problems drawn alike): the centroids, the batch with weights 1 / |n|^2, the solve.
+void BM_SolvePlaneBatch(benchmark::State& state) {
+  const std::int64_t count = state.range(0);
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> uniform(-10.0, 10.0);
+  std::normal_distribution<double> normal;
+  const Eigen::Matrix3d R =
+      Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng)).normalized().matrix();
+  const Eigen::Vector3d t(0.5 * uniform(rng), 0.5 * uniform(rng), 0.5 * uniform(rng));
+  Eigen::Matrix3Xd x(3, count), y(3, count), normals(3, count);
+  for (Eigen::Index i = 0; i < count; ++i) {
+    x.col(i) = Eigen::Vector3d(uniform(rng), uniform(rng), uniform(rng));
+    y.col(i) = R * x.col(i) + t + 0.01 * Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    normals.col(i) = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+  }
+  Registration registration;
+  double solve_time_us = 0.0;
+  for (auto _ : state) {
+    const Eigen::VectorXd weights = normals.colwise().squaredNorm().cwiseInverse().transpose();
+    QuadraticFormAccumulator accumulator(x.rowwise().mean(), y.rowwise().mean());
+    accumulator.addPointToPlanes(x, y, normals, weights);
+    const RegistrationResult result = registration.solve(accumulator.form());
+    solve_time_us += result.solve_time_us;
+    benchmark::DoNotOptimize(result);
+  }
+  state.counters["solve_time_us"] = solve_time_us / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_SolvePlaneBatch)->Arg(1000)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 
