@@ -4,6 +4,8 @@
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -190,6 +192,72 @@ void BM_Solve(benchmark::State& state) {
   state.counters["correspondences"] = static_cast<double>(correspondences.size());
 }
 BENCHMARK(BM_Solve)->RangeMultiplier(10)->Range(10, 1000000)->Unit(benchmark::kMicrosecond);
+
+// The paper's distribution (sec. 5.1): m_hat 7 to 21, sigma 0.01 to 1 (log-spaced), as forms.
+std::vector<QuadraticForm> paperForms() {
+  std::mt19937_64 rng(2026);
+  std::vector<QuadraticForm> forms;
+  for (int i = 0; i < 64; ++i) {
+    SyntheticSettings settings;
+    settings.mix = randomMix(7 + i % 15, rng);
+    settings.sigma = std::pow(10.0, -2.0 + 2.0 * (i % 8) / 7.0);
+    forms.push_back(buildQuadraticForm(generateProblem(settings, rng).correspondences));
+  }
+  return forms;
+}
+
+// Times each call of `solve` on problem i % count and reports, beside the mean, the median over
+// the problems of each problem's median time (one slow outlier problem moves the mean only).
+template <typename Solve>
+void cycleProblems(benchmark::State& state, std::size_t count, Solve solve) {
+  std::vector<std::vector<double>> times(count);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const auto start = std::chrono::steady_clock::now();
+    solve(i % count);
+    times[i++ % count].push_back(
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start)
+            .count());
+  }
+  std::vector<double> medians;
+  for (std::vector<double>& problem_times : times) {
+    if (problem_times.empty()) continue;
+    std::nth_element(problem_times.begin(), problem_times.begin() + problem_times.size() / 2,
+                     problem_times.end());
+    medians.push_back(problem_times[problem_times.size() / 2]);
+  }
+  std::sort(medians.begin(), medians.end());
+  state.counters["median_problem_us"] = medians[medians.size() / 2];
+  state.counters["max_problem_us"] = medians.back();
+}
+
+// The whole solve from the form (marginalisation, SDP, recovery, certificate) over the paper's
+// distribution; BM_PaperSdp is the SDP alone on the same problems.
+void BM_PaperSolve(benchmark::State& state) {
+  const std::vector<QuadraticForm> forms = paperForms();
+  Registration registration;
+  int certified = 0;
+  for (const QuadraticForm& form : forms) certified += registration.solve(form).certified() ? 1 : 0;
+  cycleProblems(state, forms.size(),
+                [&](std::size_t i) { benchmark::DoNotOptimize(registration.solve(forms[i])); });
+  state.counters["certified"] = certified;
+}
+BENCHMARK(BM_PaperSolve)->Unit(benchmark::kMicrosecond);
+
+void BM_PaperSdp(benchmark::State& state) {
+  std::vector<SdpProblem> problems;
+  for (const QuadraticForm& form : paperForms()) {
+    const MarginalForm marginal = marginalizeTranslation(form, 1e-10);
+    problems.push_back(
+        buildRelaxation(marginal.Q / marginal.Q.norm(), RelaxationType::kStrengthened));
+  }
+  SdpSolver solver(SdpSettings::withTolerance(accuracy(state)));
+  cycleProblems(state, problems.size(),
+                [&](std::size_t i) { benchmark::DoNotOptimize(solver.solve(problems[i])); });
+}
+// 1e-9 (the certificate's accuracy) and 1e-4 (the whole solve's first pass), from the
+// relaxation's start.
+BENCHMARK(BM_PaperSdp)->ArgName("accuracy")->Arg(9)->Arg(4)->Unit(benchmark::kMicrosecond);
 
 // Random point-to-plane terms as three 3 x count arrays (unit normals).
 struct PlaneTerms {
