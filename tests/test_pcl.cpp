@@ -16,6 +16,7 @@
 #include <random>
 #include <thread>
 
+#include "certreg/pcl/cloud_alignment.hpp"
 #include "certreg/pcl/feature_registration.hpp"
 #include "certreg/pcl/primitives.hpp"
 #include "certreg/pcl/transformation_estimation_certified.hpp"
@@ -692,6 +693,60 @@ TEST(PclFeatureRegistration, IdentifyingFeaturesWithFourFifthsWrongGiveThePose) 
   unset.align(aligned);
   EXPECT_FALSE(unset.hasConverged());
   EXPECT_EQ(unset.lastReason(), "the features are not one per point of their cloud");
+}
+
+// alignClouds derives the lengths it is not given from the clouds' size (NaN points ignored),
+// keeps the ones it is given, and says why when it cannot try.
+TEST(PclCloudAlignment, DerivesUnsetLengthsFromTheSizeAndReportsWhyItCannotTry) {
+  std::mt19937_64 rng(121);
+  std::uniform_real_distribution<float> box(0.0f, 1.0f);
+  pcl::PointCloud<pcl::PointNormal> source, target;
+  for (int i = 0; i < 400; ++i) {
+    pcl::PointNormal point;
+    point.getVector3fMap() = Eigen::Vector3f(2.0f * box(rng), box(rng), 0.5f * box(rng));
+    source.push_back(point);
+    target.push_back(point);
+  }
+  // The corners make the bounding box exactly [0, 2] x [0, 1] x [0, 0.5].
+  for (const Eigen::Vector3f& corner : {Eigen::Vector3f(0, 0, 0), Eigen::Vector3f(2, 1, 0.5)}) {
+    pcl::PointNormal point;
+    point.getVector3fMap() = corner;
+    target.push_back(point);
+  }
+  pcl::PointNormal far_nan;
+  far_nan.x = std::numeric_limits<float>::quiet_NaN();
+  far_nan.y = far_nan.z = 1e6f;
+  target.push_back(far_nan);
+  const double diagonal = std::sqrt(4.0 + 1.0 + 0.25);
+  CloudAlignmentSettings settings;
+  settings.icp_iterations = 0;
+  settings.noise_bound = 0.07;
+  const CloudAlignmentResult result = alignClouds(source, target, settings);
+  EXPECT_NEAR(result.diagonal, diagonal, 1e-6);
+  const double voxel = diagonal / 40.0;
+  EXPECT_NEAR(result.settings.voxel, voxel, 1e-6);
+  EXPECT_NEAR(result.settings.normal_radius, 2.0 * voxel, 1e-6);
+  EXPECT_NEAR(result.settings.feature_radius, 5.0 * voxel, 1e-6);
+  EXPECT_NEAR(result.settings.icp_distance, 1.5 * voxel, 1e-6);
+  EXPECT_EQ(result.settings.noise_bound, 0.07);
+  EXPECT_LE(result.downsampled_source_points, source.size());
+  EXPECT_LE(result.source_points, result.downsampled_source_points);
+
+  CloudAlignmentSettings bad;
+  bad.voxel = -1.0;
+  const CloudAlignmentResult invalid = alignClouds(source, target, bad);
+  EXPECT_FALSE(invalid.converged);
+  EXPECT_EQ(invalid.robust.status, RegistrationStatus::kInvalidInput);
+  EXPECT_EQ(invalid.diagonal, 0.0);
+  EXPECT_NE(invalid.reason.find("invalid settings"), std::string::npos) << invalid.reason;
+
+  pcl::PointCloud<pcl::PointNormal> one_point;
+  one_point.push_back(source[0]);
+  one_point.push_back(source[0]);
+  const CloudAlignmentResult flat = alignClouds(one_point, one_point);
+  EXPECT_FALSE(flat.converged);
+  EXPECT_EQ(flat.reason, "the clouds have no extent");
+  EXPECT_EQ(flat.final_certificate.status, RegistrationStatus::kInvalidInput);
 }
 
 }  // namespace
