@@ -4,6 +4,7 @@ import json
 import os
 import pathlib
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -409,7 +410,7 @@ def test_view_draws_the_clouds_before_and_after_a_cli_result(tmp_path):
     assert all(step["status"] == "certified" for step in result["steps"])
     assert result["steps"][0]["cost"] > result["steps"][-1]["cost"]
     picture = tmp_path / "demo.png"
-    subprocess.run([view.sys.executable, "-m", "certreg.view", str(DEMO_SOURCE), str(DEMO_TARGET),
+    subprocess.run([sys.executable, "-m", "certreg.view", str(DEMO_SOURCE), str(DEMO_TARGET),
                     "--json", str(result_file), "-o", str(picture)], check=True)
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # The "after" row draws the source moved by the result's transformation.
@@ -422,6 +423,15 @@ def test_view_draws_the_clouds_before_and_after_a_cli_result(tmp_path):
     moved = source @ T[:3, :3].T + T[:3, 3]
     drawn = axes[3].collections[1].get_offsets()
     assert np.allclose(np.sort(drawn[:, 0]), np.sort(moved[:, 0]))
-    failed = subprocess.run([view.sys.executable, "-m", "certreg.view", str(tmp_path / "none.pcd"),
+    failed = subprocess.run([sys.executable, "-m", "certreg.view", str(tmp_path / "none.pcd"),
                              str(DEMO_TARGET), "-o", str(picture)], capture_output=True, text=True)
     assert failed.returncode == 2 and "cannot open file" in failed.stderr
+
+
+@pytest.mark.skipif(not certreg.has_icp, reason="built without PCL")
+def test_open3d_example_registers_the_demo_scans():
+    pytest.importorskip("open3d", reason="the Open3D example needs open3d in this environment")
+    run = subprocess.run([sys.executable, str(ROOT / "python" / "examples" / "open3d_clouds.py")],
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "converged" in run.stdout and "certified" in run.stdout
