@@ -87,6 +87,10 @@ class IcpResult:
     warm_steps: int
     fitness: float
     final_certificate: Result
+    @property
+    def steps(self) -> list:
+        """Each step's correspondences, status, cost, relative_gap and warm (dicts), as the
+        steps of certreg icp --json."""
 
 has_icp: bool
 

@@ -40,15 +40,32 @@ def _steps_of(result):
     return steps if steps else None
 
 
+def _as_dict(result):
+    """A --json result as it is; a certreg.IcpResult or AlignResult as the same keys."""
+    if result is None or isinstance(result, dict):
+        return result
+    out = {"converged": result.converged,
+           "final_certificate": {"status": result.final_certificate.status}}
+    if hasattr(result, "steps"):  # IcpResult
+        out.update(iterations=result.iterations, certified_steps=result.certified_steps,
+                   steps=result.steps)
+    if hasattr(result, "matches"):  # AlignResult
+        out.update(inliers=result.inliers, correspondences=result.matches)
+    return out
+
+
 def draw(source, target, T=None, result=None, max_points=20000):
     """A matplotlib Figure: the (N, 3) source and (M, 3) target overlaid in the x-y, x-z and y-z
-    planes, as given and, with the 4 x 4 T_target_source T, with the source moved by T; with a
-    result dict holding `steps` (certreg icp --json), the cost and relative gap of each step."""
+    planes, as given and, with the 4 x 4 T_target_source T, with the source moved by T. result:
+    a certreg icp/align --json dict, or a certreg.IcpResult or AlignResult; with steps (icp), the
+    cost and relative gap of each step are drawn too. At most max_points a cloud (a random
+    subset)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    result = _as_dict(result)
     rng = np.random.default_rng(0)
     source = _subsample(np.asarray(source, dtype=float), max_points, rng)
     target = _subsample(np.asarray(target, dtype=float), max_points, rng)

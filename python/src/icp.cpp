@@ -77,15 +77,20 @@ IcpOutcome runIcp(const DoubleArray& source, const DoubleArray& target,
     auto estimator = std::make_shared<Estimator>();
     estimator->setMetric(options.metric == "plane" ? Metric::kPointToPlane : Metric::kPointToPoint);
     // Each step composed in double as ICP composes it in float (final = step * final).
-    estimator->setCertificateCallback([&outcome](const RegistrationResult& certificate) {
-      ++outcome.iterations;
-      outcome.certified_steps += certificate.certified() ? 1 : 0;
-      outcome.warm_steps += certificate.warm_started ? 1 : 0;
-      const Eigen::Matrix4d step = certificate.T_target_source();
-      if (certificate.status != RegistrationStatus::kInvalidInput && step.allFinite()) {
-        outcome.T_target_source = step * outcome.T_target_source;
-      }
-    });
+    const Estimator* step_estimator = estimator.get();  // the estimator holds the callback
+    estimator->setCertificateCallback(
+        [&outcome, step_estimator](const RegistrationResult& certificate) {
+          ++outcome.iterations;
+          outcome.steps.push_back({step_estimator->lastUsedCount(), certificate.status,
+                                   certificate.cost, certificate.relative_gap,
+                                   certificate.warm_started});
+          outcome.certified_steps += certificate.certified() ? 1 : 0;
+          outcome.warm_steps += certificate.warm_started ? 1 : 0;
+          const Eigen::Matrix4d step = certificate.T_target_source();
+          if (certificate.status != RegistrationStatus::kInvalidInput && step.allFinite()) {
+            outcome.T_target_source = step * outcome.T_target_source;
+          }
+        });
     pcl::IterativeClosestPoint<pcl::PointNormal, pcl::PointNormal, float> icp;
     icp.setInputSource(source_cloud);
     icp.setInputTarget(target_cloud);

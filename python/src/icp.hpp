@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "arrays.hpp"
 #include "certreg/registration.hpp"
@@ -20,6 +21,15 @@ struct IcpOptions {
   Eigen::Matrix4d init = Eigen::Matrix4d::Identity();
 };
 
+/// One ICP step's certificate in brief, as certreg icp --json's steps.
+struct IcpStep {
+  std::size_t correspondences = 0;
+  RegistrationStatus status = RegistrationStatus::kInvalidInput;
+  double cost = 0.0;
+  double relative_gap = 0.0;
+  bool warm = false;
+};
+
 struct IcpOutcome {
   Eigen::Matrix4d T_target_source = Eigen::Matrix4d::Identity();  // the steps composed in double
   bool converged = false;
@@ -29,6 +39,7 @@ struct IcpOutcome {
   int warm_steps = 0;
   double fitness = 0.0;  // PCL's fitness score within max_distance
   RegistrationResult final_certificate;
+  std::vector<IcpStep> steps;
 };
 
 /// The source (N, 3) registered onto the target (M, 3) (target_normals (M, 3) when given);

@@ -418,6 +418,23 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("warm_steps", &IcpOutcome::warm_steps)
       .def_readonly("fitness", &IcpOutcome::fitness)
       .def_readonly("final_certificate", &IcpOutcome::final_certificate)
+      .def_property_readonly(
+          "steps",
+          [](const IcpOutcome& r) {
+            py::list steps;
+            for (const IcpStep& step : r.steps) {
+              py::dict entry;
+              entry["correspondences"] = step.correspondences;
+              entry["status"] = toString(step.status);
+              entry["cost"] = step.cost;
+              entry["relative_gap"] = step.relative_gap;
+              entry["warm"] = step.warm;
+              steps.append(entry);
+            }
+            return steps;
+          },
+          "each step's correspondences, status, cost, relative_gap and warm, as certreg icp "
+          "--json's steps")
       .def("__repr__", [](const IcpOutcome& r) {
         return std::string("<certreg.IcpResult ") +
                (r.converged ? "converged (" : "not converged (") + r.converged_reason + ") after " +

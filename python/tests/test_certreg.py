@@ -285,6 +285,13 @@ def test_icp_recovers_a_known_pose_with_certified_steps(metric):
     assert geodesic_deg(result.T[:3, :3], R) < 0.05
     assert np.linalg.norm(result.T[:3, 3] - t) < 1e-3
     assert "certified" in repr(result)
+    steps = result.steps
+    assert len(steps) == result.iterations
+    assert all(step["status"] == "certified" for step in steps)
+    assert sum(step["warm"] for step in steps) == result.warm_steps
+    assert steps[-1]["cost"] == result.final_certificate.cost
+    assert steps[0]["cost"] > steps[-1]["cost"]
+    assert 0 < steps[-1]["correspondences"] <= len(source)
 
 
 @pytest.mark.skipif(not certreg.has_icp, reason="built without PCL")
@@ -423,6 +430,10 @@ def test_view_draws_the_clouds_before_and_after_a_cli_result(tmp_path):
     moved = source @ T[:3, :3].T + T[:3, 3]
     drawn = axes[3].collections[1].get_offsets()
     assert np.allclose(np.sort(drawn[:, 0]), np.sort(moved[:, 0]))
+    # From Python: an IcpResult draws the same rows, its steps included.
+    run = certreg.icp(source, target, max_distance=0.5)
+    from_python = view.draw(source, target, run.T, run, max_points=2000)
+    assert len(from_python.axes) == 9 and "certified" in from_python.get_suptitle()
     failed = subprocess.run([sys.executable, "-m", "certreg.view", str(tmp_path / "none.pcd"),
                              str(DEMO_TARGET), "-o", str(picture)], capture_output=True, text=True)
     assert failed.returncode == 2 and "cannot open file" in failed.stderr
