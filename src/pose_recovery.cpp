@@ -18,6 +18,7 @@ constexpr double kNearNullEigenvalue = 1e-8;  // of the normalised Z, for polish
 constexpr double kNearNullOrthogonal = 0.5;
 // The uniqueness search: once around the pose, once more if it found a cheaper rotation.
 constexpr int kUniquenessSearches = 2;
+constexpr int kHomogeneousIndex = 9;  // of y in r~ = [vec(R); y]
 
 }  // namespace
 
@@ -32,8 +33,14 @@ Recovered recoverRotation(const Matrix10d& Q, const SdpProblem& problem,
   const bool have_solution = solution.S.allFinite() && solution.X.allFinite();
   const bool have_multipliers = have_solution && solution.y.allFinite() &&
                                 solution.y.size() == static_cast<Eigen::Index>(problem.A.size());
+  // Z's eigendecomposition, made when first needed: the rank-one shortcut below does without.
   Eigen::SelfAdjointEigenSolver<Matrix10d> eigen_Z;
-  if (have_solution) eigen_Z.compute(Matrix10d(solution.S));
+  bool have_eigen_Z = false;
+  auto eigenZ = [&]() -> const Eigen::SelfAdjointEigenSolver<Matrix10d>& {
+    if (!have_eigen_Z) eigen_Z.compute(Matrix10d(solution.S));
+    have_eigen_Z = true;
+    return eigen_Z;
+  };
   Recovered recovered;
   auto consider = [&](const Eigen::Matrix3d& candidate) {
     const Eigen::Matrix3d R = refineRotation(Q, candidate, settings.refinement_iterations);
@@ -43,15 +50,17 @@ Recovered recoverRotation(const Matrix10d& Q, const SdpProblem& problem,
       recovered.R = R;
     }
   };
-  // The bound for the current rotation (notes sec. 3), from the multipliers polished for it.
-  auto polishedBound = [&] {
+  // The bound for the current rotation (notes sec. 3), from the multipliers polished for it;
+  // with_near_null: keeping Z's near-null directions (which needs Z's eigendecomposition).
+  auto polishedBound = [&](bool with_near_null) {
     Bound polished_bound;
     if (!have_multipliers) return polished_bound;
     const Vector10d r = homogeneousRotation(recovered.R);
     std::vector<Vector10d> near_null;
     const Vector10d r_unit = r.normalized();
-    for (int i = 0; i < 10 && eigen_Z.eigenvalues()(i) <= kNearNullEigenvalue; ++i) {
-      Vector10d u = eigen_Z.eigenvectors().col(i);
+    for (int i = 0; with_near_null && i < 10 && eigenZ().eigenvalues()(i) <= kNearNullEigenvalue;
+         ++i) {
+      Vector10d u = eigenZ().eigenvectors().col(i);
       u -= u.dot(r_unit) * r_unit;
       if (u.norm() > kNearNullOrthogonal) near_null.push_back(u.normalized());
     }
@@ -59,10 +68,20 @@ Recovered recoverRotation(const Matrix10d& Q, const SdpProblem& problem,
     if (polished.allFinite()) polished_bound = estimatedBound(Q, problem, polished);
     return polished_bound;
   };
-  if (have_solution) {
-    if (const auto R = dehomogenise(eigen_Z.eigenvectors().col(0))) consider(*R);
+  // The rank-one polish leaves X = v v^T: its last column is r~ up to scale, the null vector
+  // of S that the eigendecomposition would give. When that pose certifies, Z's
+  // eigendecomposition is not needed.
+  if (have_solution && solution.polished) {
+    if (const auto R = dehomogenise(solution.X.col(kHomogeneousIndex))) {
+      consider(*R);
+      recovered.bound = polishedBound(false);
+      if (estimateCertifies(recovered.cost, recovered.bound, settings)) return recovered;
+    }
   }
-  recovered.bound = polishedBound();
+  if (have_solution) {
+    if (const auto R = dehomogenise(eigenZ().eigenvectors().col(0))) consider(*R);
+  }
+  recovered.bound = polishedBound(true);
   if (estimateCertifies(recovered.cost, recovered.bound, settings)) return recovered;
   bool have_candidate = std::isfinite(static_cast<double>(recovered.cost));
   if (have_solution) {
@@ -76,7 +95,7 @@ Recovered recoverRotation(const Matrix10d& Q, const SdpProblem& problem,
     if (const auto R = linearRotation(Q)) consider(*R);
     consider(Eigen::Matrix3d::Identity());
   }
-  recovered.bound = polishedBound();
+  recovered.bound = polishedBound(true);
   if (have_multipliers) {
     const Bound solver_bound = estimatedBound(Q, problem, solution.y);
     if (solver_bound.value > recovered.bound.value) recovered.bound = solver_bound;
