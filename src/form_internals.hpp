@@ -35,6 +35,9 @@ class CentroidSum {
 void centroids(const std::vector<Correspondence>& correspondences, Eigen::Vector3d& source_centroid,
                Eigen::Vector3d& target_centroid);
 
+/// The index of the homogeneous entry y in r~ = [vec(R); y].
+constexpr int kHomogeneousIndex = 9;
+
 /// r~ = [vec(R); 1], vec column-major.
 Vector10d homogeneousRotation(const Eigen::Matrix3d& R);
 

@@ -18,7 +18,6 @@ constexpr double kNearNullEigenvalue = 1e-8;  // of the normalised Z, for polish
 constexpr double kNearNullOrthogonal = 0.5;
 // The uniqueness search: once around the pose, once more if it found a cheaper rotation.
 constexpr int kUniquenessSearches = 2;
-constexpr int kHomogeneousIndex = 9;  // of y in r~ = [vec(R); y]
 
 }  // namespace
 

@@ -56,8 +56,9 @@ long double evaluateExtended(const Matrix10d& Q, const Eigen::Matrix3d& R) {
 }
 
 std::optional<Eigen::Matrix3d> dehomogenise(const Vector10d& v) {
-  if (!v.allFinite() || std::abs(v(9)) <= kHomogeneousFloor * v.norm()) return std::nullopt;
-  return projectToSO3(unvec(v.head<9>() / v(9)));
+  if (!v.allFinite() || std::abs(v(kHomogeneousIndex)) <= kHomogeneousFloor * v.norm())
+    return std::nullopt;
+  return projectToSO3(unvec(v.head<9>() / v(kHomogeneousIndex)));
 }
 
 std::optional<Eigen::Matrix3d> cheapestDistinctRotation(const Matrix10d& Q,

@@ -3,11 +3,11 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 
+#include "form_internals.hpp"
+
 namespace certreg {
 
 namespace {
-
-constexpr int kHomogeneous = 9;  // index of y in r~ = [vec(R); y]
 
 // Index of R(row, col) in vec(R) (column-major).
 constexpr int entryIndex(int row, int col) { return 3 * col + row; }
@@ -25,7 +25,7 @@ void addProduct(SparseSymmetricMatrix& A, int a, int b, double value) {
 SparseSymmetricMatrix columnConstraint(int j, int k) {
   SparseSymmetricMatrix A;
   for (int i = 0; i < 3; ++i) addProduct(A, entryIndex(i, j), entryIndex(i, k), 1.0);
-  if (j == k) addProduct(A, kHomogeneous, kHomogeneous, -1.0);
+  if (j == k) addProduct(A, kHomogeneousIndex, kHomogeneousIndex, -1.0);
   return A;
 }
 
@@ -33,7 +33,7 @@ SparseSymmetricMatrix columnConstraint(int j, int k) {
 SparseSymmetricMatrix rowConstraint(int i, int k) {
   SparseSymmetricMatrix A;
   for (int j = 0; j < 3; ++j) addProduct(A, entryIndex(i, j), entryIndex(k, j), 1.0);
-  if (i == k) addProduct(A, kHomogeneous, kHomogeneous, -1.0);
+  if (i == k) addProduct(A, kHomogeneousIndex, kHomogeneousIndex, -1.0);
   return A;
 }
 
@@ -44,7 +44,7 @@ SparseSymmetricMatrix handednessConstraint(int i, int j, int k, int l) {
   const int l2 = (l + 2) % 3;
   addProduct(A, entryIndex(l1, i), entryIndex(l2, j), 1.0);
   addProduct(A, entryIndex(l2, i), entryIndex(l1, j), -1.0);
-  addProduct(A, entryIndex(l, k), kHomogeneous, -1.0);
+  addProduct(A, entryIndex(l, k), kHomogeneousIndex, -1.0);
   return A;
 }
 
@@ -77,7 +77,7 @@ std::vector<SparseSymmetricMatrix> rotationConstraints(RelaxationType type) {
 std::vector<SparseSymmetricMatrix> relaxationConstraints(RelaxationType type) {
   std::vector<SparseSymmetricMatrix> constraints = rotationConstraints(type);
   SparseSymmetricMatrix homogenisation;  // eq. 46: y^2 = 1
-  homogenisation.entries.push_back({kHomogeneous, kHomogeneous, 1.0});
+  homogenisation.entries.push_back({kHomogeneousIndex, kHomogeneousIndex, 1.0});
   constraints.push_back(homogenisation);
   return constraints;
 }
@@ -109,9 +109,9 @@ SdpProblem buildRelaxation(const Matrix10d& Q, RelaxationType type) {
   const Eigen::LLT<Matrix10d> shifted(Q + kappa * Matrix10d::Identity());
   if (shifted.info() != Eigen::Success) return problem;  // Q not PSD: the solver's own start
   Matrix10d centred = shifted.solve(Matrix10d::Identity());
-  centred /= centred(kHomogeneous, kHomogeneous);
+  centred /= centred(kHomogeneousIndex, kHomogeneousIndex);
   Matrix10d feasible = Matrix10d::Identity() / 3.0;
-  feasible(kHomogeneous, kHomogeneous) = 1.0;
+  feasible(kHomogeneousIndex, kHomogeneousIndex) = 1.0;
   const Matrix10d X0 = 0.5 * (centred + feasible);
   problem.start_X = 0.5 * (X0 + X0.transpose());
   problem.start_y = Eigen::VectorXd::Zero(m);

@@ -78,29 +78,6 @@ Cloud::Ptr finitePoints(const Cloud& cloud) {
   return finite;
 }
 
-// PCL's convergence state as a reason: why ICP stopped.
-template <typename Icp>
-const char* convergedReason(Icp& icp) {
-  using State = pcl::registration::DefaultConvergenceCriteria<float>::ConvergenceState;
-  switch (icp.getConvergeCriteria()->getConvergenceState()) {
-    case State::CONVERGENCE_CRITERIA_TRANSFORM:
-      return "transformation_epsilon";
-    case State::CONVERGENCE_CRITERIA_ABS_MSE:
-      return "absolute_mse";
-    case State::CONVERGENCE_CRITERIA_REL_MSE:
-      return "relative_mse";
-    case State::CONVERGENCE_CRITERIA_ITERATIONS:
-      return "iteration_cap";
-    case State::CONVERGENCE_CRITERIA_FAILURE_AFTER_MAX_ITERATIONS:
-      return "iteration_cap_without_convergence";
-    case State::CONVERGENCE_CRITERIA_NO_CORRESPONDENCES:
-      return "not_enough_correspondences";
-    case State::CONVERGENCE_CRITERIA_NOT_CONVERGED:
-      return "not_converged";
-  }
-  return "unknown";
-}
-
 void printMatrix(const Eigen::Matrix4d& T) {
   for (int i = 0; i < 4; ++i) {
     std::printf("  %14.9f %14.9f %14.9f %14.9f\n", T(i, 0), T(i, 1), T(i, 2), T(i, 3));
@@ -337,7 +314,8 @@ int runIcp(const IcpOptions& options) {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   const double fitness = icp.getFitnessScore(options.max_distance * options.max_distance);
   return report(options, *inputs, prepared, log, *estimator, icp.hasConverged(),
-                convergedReason(icp), fitness, total_ms);
+                convergenceReason(icp.getConvergeCriteria()->getConvergenceState()), fitness,
+                total_ms);
 }
 
 }  // namespace

@@ -11,32 +11,6 @@
 
 namespace certreg::python {
 
-namespace {
-
-const char* convergedReason(
-    pcl::IterativeClosestPoint<pcl::PointNormal, pcl::PointNormal, float>& icp) {
-  using State = pcl::registration::DefaultConvergenceCriteria<float>::ConvergenceState;
-  switch (icp.getConvergeCriteria()->getConvergenceState()) {
-    case State::CONVERGENCE_CRITERIA_TRANSFORM:
-      return "transformation_epsilon";
-    case State::CONVERGENCE_CRITERIA_ABS_MSE:
-      return "absolute_mse";
-    case State::CONVERGENCE_CRITERIA_REL_MSE:
-      return "relative_mse";
-    case State::CONVERGENCE_CRITERIA_ITERATIONS:
-      return "iteration_cap";
-    case State::CONVERGENCE_CRITERIA_FAILURE_AFTER_MAX_ITERATIONS:
-      return "iteration_cap_without_convergence";
-    case State::CONVERGENCE_CRITERIA_NO_CORRESPONDENCES:
-      return "not_enough_correspondences";
-    case State::CONVERGENCE_CRITERIA_NOT_CONVERGED:
-      return "not_converged";
-  }
-  return "unknown";
-}
-
-}  // namespace
-
 IcpOutcome runIcp(const DoubleArray& source, const DoubleArray& target,
                   const std::optional<DoubleArray>& target_normals, const IcpOptions& options) {
   if (options.metric != "plane" && options.metric != "point") {
@@ -101,7 +75,7 @@ IcpOutcome runIcp(const DoubleArray& source, const DoubleArray& target,
     Cloud aligned;
     icp.align(aligned, options.init.cast<float>());
     outcome.converged = icp.hasConverged();
-    outcome.converged_reason = convergedReason(icp);
+    outcome.converged_reason = convergenceReason(icp.getConvergeCriteria()->getConvergenceState());
     outcome.fitness = icp.getFitnessScore(options.max_distance * options.max_distance);
     outcome.final_certificate = estimator->lastCertificate();
   }

@@ -20,6 +20,28 @@ const char* toString(Metric metric) {
   return "unknown";
 }
 
+const char* convergenceReason(
+    pcl::registration::DefaultConvergenceCriteria<float>::ConvergenceState state) {
+  using State = pcl::registration::DefaultConvergenceCriteria<float>::ConvergenceState;
+  switch (state) {
+    case State::CONVERGENCE_CRITERIA_TRANSFORM:
+      return "transformation_epsilon";
+    case State::CONVERGENCE_CRITERIA_ABS_MSE:
+      return "absolute_mse";
+    case State::CONVERGENCE_CRITERIA_REL_MSE:
+      return "relative_mse";
+    case State::CONVERGENCE_CRITERIA_ITERATIONS:
+      return "iteration_cap";
+    case State::CONVERGENCE_CRITERIA_FAILURE_AFTER_MAX_ITERATIONS:
+      return "iteration_cap_without_convergence";
+    case State::CONVERGENCE_CRITERIA_NO_CORRESPONDENCES:
+      return "not_enough_correspondences";
+    case State::CONVERGENCE_CRITERIA_NOT_CONVERGED:
+      return "not_converged";
+  }
+  return "unknown";
+}
+
 #define CERTREG_INSTANTIATE(Source, Target)                                \
   template class TransformationEstimationCertified<Source, Target, float>; \
   template class TransformationEstimationCertified<Source, Target, double>;

@@ -2,6 +2,7 @@
 
 #include <pcl/correspondence.h>
 #include <pcl/point_cloud.h>
+#include <pcl/registration/default_convergence_criteria.h>
 #include <pcl/registration/transformation_estimation.h>
 
 #include <functional>
@@ -16,6 +17,12 @@
 #include "certreg/robust_registration.hpp"
 
 namespace certreg {
+
+/// Why PCL's ICP stopped (icp.getConvergeCriteria()->getConvergenceState()), as certreg icp
+/// reports it: "transformation_epsilon", "absolute_mse", "relative_mse", "iteration_cap",
+/// "iteration_cap_without_convergence", "not_enough_correspondences" or "not_converged".
+const char* convergenceReason(
+    pcl::registration::DefaultConvergenceCriteria<float>::ConvergenceState state);
 
 /// Which distance the estimator minimises.
 enum class Metric {
