@@ -51,6 +51,7 @@ target_link_libraries(certreg_warnings INTERFACE certreg_sanitizers)
 add_library(certreg
   src/correspondence.cpp
   src/quadratic_form.cpp
+  src/correspondence_batches.cpp
   src/marginalization.cpp
   src/relaxation.cpp
   src/sdp_solver.cpp

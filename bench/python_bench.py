@@ -2,8 +2,8 @@
 
 For each of 20 problems (planes through noisy targets of a random pose, sigma 0.01), 50 calls:
 the median wall time of the Python call (array checks, accumulation of the form, the solve,
-the result) beside the median solve_time_us the C++ solver reports for the same calls (the
-solve from the accumulated form). Run pinned: taskset -c 1 venv/bin/python bench/python_bench.py
+the result) beside the median solve_time_us the C++ code reports for the same calls (its
+validation, accumulation and solve, with the GIL released). Run pinned: taskset -c 1 venv/bin/python bench/python_bench.py
 """
 
 import os

@@ -42,10 +42,6 @@ Vector10d upperProducts(const Eigen::Vector3d& x, double weight) {
   return p;
 }
 
-// The line metric's error a term (rounding::kLineBasisRoundings), relative to its magnitudes.
-constexpr double kLineBasisError =
-    static_cast<double>(rounding::gamma<double>(rounding::kLineBasisRoundings));
-
 constexpr int kUpper4[4][4] = {{0, 1, 2, 3}, {1, 4, 5, 6}, {2, 5, 7, 8}, {3, 6, 8, 9}};
 constexpr int kUpper3[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};  // of c c^T
 constexpr int kIdentityUpper3[6] = {1, 0, 0, 1, 0, 1};            // I3 in that order
@@ -119,7 +115,7 @@ void QuadraticFormAccumulator::addPointToLine(const Eigen::Vector3d& x, const Ei
   const Eigen::Vector3d yc = y - target_centre_;
   addRankOne(xc, yc, e1, weight);
   addRankOne(xc, yc, e2, weight);
-  addMetricError(xc, yc, kLineBasisError * weight);
+  addMetricError(xc, yc, rounding::kLineBasisError * weight);
   line_count_ += weight > 0.0 ? 1 : 0;
 }
 
@@ -174,15 +170,16 @@ void addPlanes(QuadraticFormAccumulator& accumulator, const Eigen::Ref<const Eig
 
 }  // namespace
 
-bool QuadraticFormAccumulator::addPointToPlanesSimd(
-    const Eigen::Ref<const Eigen::Matrix3Xd>& x, const Eigen::Ref<const Eigen::Matrix3Xd>& y,
-    const Eigen::Ref<const Eigen::Matrix3Xd>& normals, const double* weights) {
+bool QuadraticFormAccumulator::addRankOnesSimd(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
+                                               const Eigen::Ref<const Eigen::Matrix3Xd>& y,
+                                               const Eigen::Ref<const Eigen::Matrix3Xd>& c,
+                                               const double* weights) {
 #if CERTREG_HAVE_AVX2_KERNELS
   if (!sdp_kernels::haveAvx2()) return false;
   accumulation_kernels::PlaneSums sums;
   const auto kernel = accumulation_kernels::haveAvx512() ? accumulation_kernels::addPlanesAvx512
                                                          : accumulation_kernels::addPlanesAvx2;
-  kernel(columnsOf(x), columnsOf(y), columnsOf(normals), weights, x.cols(), source_centre_.data(),
+  kernel(columnsOf(x), columnsOf(y), columnsOf(c), weights, x.cols(), source_centre_.data(),
          target_centre_.data(), sums);
   using Moments = Eigen::Matrix<double, 10, 6>;
   using Offsets = Eigen::Matrix<double, 4, 3>;
@@ -200,14 +197,11 @@ bool QuadraticFormAccumulator::addPointToPlanesSimd(
   longest_block_ =
       std::max(longest_block_,
                static_cast<int>(std::min<Eigen::Index>(x.cols(), accumulation_kernels::kBlock)));
-  for (Eigen::Index i = 0; i < x.cols(); ++i) {
-    plane_count_ += (weights == nullptr || weights[i] > 0.0) ? 1 : 0;
-  }
   return true;
 #else
   static_cast<void>(x);
   static_cast<void>(y);
-  static_cast<void>(normals);
+  static_cast<void>(c);
   static_cast<void>(weights);
   return false;
 #endif
@@ -217,7 +211,10 @@ void QuadraticFormAccumulator::addPointToPlanes(const Eigen::Ref<const Eigen::Ma
                                                 const Eigen::Ref<const Eigen::Matrix3Xd>& y,
                                                 const Eigen::Ref<const Eigen::Matrix3Xd>& normals) {
   checkPlaneCounts(x, y, normals);
-  if (addPointToPlanesSimd(x, y, normals, nullptr)) return;
+  if (addRankOnesSimd(x, y, normals, nullptr)) {
+    plane_count_ += static_cast<int>(x.cols());
+    return;
+  }
   addPlanes(*this, x, y, normals, [](Eigen::Index) { return 1.0; });
 }
 
@@ -229,7 +226,10 @@ void QuadraticFormAccumulator::addPointToPlanes(const Eigen::Ref<const Eigen::Ma
   if (weights.size() != x.cols()) {
     throw std::invalid_argument("addPointToPlanes: weights and points differ in count");
   }
-  if (addPointToPlanesSimd(x, y, normals, weights.data())) return;
+  if (addRankOnesSimd(x, y, normals, weights.data())) {
+    plane_count_ += static_cast<int>((weights.array() > 0.0).count());
+    return;
+  }
   addPlanes(*this, x, y, normals, [&weights](Eigen::Index i) { return weights(i); });
 }
 
@@ -370,7 +370,7 @@ QuadraticForm buildQuadraticForm(const std::vector<Correspondence>& corresponden
   Eigen::Vector3d target_centroid;
   centroids(correspondences, source_centroid, target_centroid);
   QuadraticFormAccumulator accumulator(source_centroid, target_centroid);
-  for (const Correspondence& c : correspondences) accumulator.add(c);
+  accumulator.add(correspondences);
   return accumulator.form();
 }
 

@@ -107,7 +107,7 @@ std::optional<QuadraticForm> Registration::accumulate(
     centroids.add(c);
   }
   QuadraticFormAccumulator accumulator(centroids.source, centroids.target);
-  for (const Correspondence& c : correspondences) accumulator.add(c);
+  accumulator.add(correspondences);
   return accumulator.form();
 }
 
@@ -134,16 +134,24 @@ bool Registration::acceptable(const QuadraticForm& form, RegistrationResult& inv
 }
 
 RegistrationResult Registration::solve(const std::vector<Correspondence>& correspondences) {
-  RegistrationResult invalid;
-  const std::optional<QuadraticForm> form = accumulate(correspondences, invalid);
-  return form ? solve(*form) : invalid;
+  return solveCorrespondences(correspondences, nullptr);
 }
 
 RegistrationResult Registration::solve(const std::vector<Correspondence>& correspondences,
                                        const RegistrationResult& previous) {
-  RegistrationResult invalid;
-  const std::optional<QuadraticForm> form = accumulate(correspondences, invalid);
-  return form ? solve(*form, previous) : invalid;
+  return solveCorrespondences(correspondences, &previous);
+}
+
+RegistrationResult Registration::solveCorrespondences(
+    const std::vector<Correspondence>& correspondences, const RegistrationResult* previous) {
+  const auto start = std::chrono::steady_clock::now();
+  RegistrationResult result;
+  const std::optional<QuadraticForm> form = accumulate(correspondences, result);
+  if (form && acceptable(*form, result)) result = solveForm(*form, previous);
+  // The whole call's time, the accumulation included.
+  result.solve_time_us =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+  return result;
 }
 
 RegistrationResult Registration::solve(const QuadraticForm& form) {

@@ -36,5 +36,7 @@ constexpr int kTermRoundings = 24;
 /// e2 = d x e1, d normalised in double) are within gamma_kLineBasisRoundings of the exact
 /// projector of the given direction (docs/certificate.md).
 constexpr int kLineBasisRoundings = 64;
+/// The line metric's error a term (gamma_kLineBasisRoundings), relative to its magnitudes.
+constexpr double kLineBasisError = static_cast<double>(gamma<double>(kLineBasisRoundings));
 
 }  // namespace certreg::rounding

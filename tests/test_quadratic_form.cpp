@@ -114,6 +114,52 @@ TEST(QuadraticForm, CountsEffectiveCorrespondences) {
   EXPECT_EQ(form.effective_count, 3 * 2 + 2 * 3 + 4);
 }
 
+TEST(QuadraticForm, VectorOfCorrespondencesEqualsTheTermByTermSums) {
+  // Enough lines and planes to fill several batch chunks, a line at a chunk's edge, zero weights
+  // and information matrices among them.
+  std::mt19937_64 rng(43);
+  std::vector<Correspondence> correspondences;
+  for (int i = 0; i < 60; ++i) {
+    for (const Correspondence& c : mixedProblem(rng, 10.0 * i)) correspondences.push_back(c);
+    if (i % 9 == 0) correspondences.back().weight = 0.0;
+  }
+  for (int i = 0; i < 257; ++i) {
+    Correspondence plane = correspondences[9];
+    plane.weight = i % 5 == 0 ? 0.0 : 0.25 * i;
+    correspondences.push_back(plane);
+  }
+  correspondences.push_back(correspondences[5]);
+  Eigen::Vector3d source_centre, target_centre;
+  centroids(correspondences, source_centre, target_centre);
+  QuadraticFormAccumulator batched(source_centre, target_centre);
+  QuadraticFormAccumulator single(source_centre, target_centre);
+  batched.add(correspondences);
+  for (const Correspondence& c : correspondences) single.add(c);
+  const QuadraticForm a = batched.form(), b = single.form();
+  for (Eigen::Index j = 0; j < 13; ++j) {
+    for (Eigen::Index i = 0; i < 13; ++i) {
+      EXPECT_NEAR(a.M(i, j), b.M(i, j), 1e-13 * b.M.cwiseAbs().maxCoeff()) << i << ", " << j;
+    }
+  }
+  EXPECT_EQ(a.point_count, b.point_count);
+  EXPECT_EQ(a.line_count, b.line_count);
+  EXPECT_EQ(a.plane_count, b.plane_count);
+  EXPECT_EQ(a.information_rank, b.information_rank);
+  EXPECT_EQ(a.effective_count, b.effective_count);
+  EXPECT_GT(a.line_count, 100);
+  // Both bounds cover the exact form's distance from either computed one.
+  const Eigen::Matrix<long double, 13, 13> exact = formInLongDouble(correspondences, a);
+  for (const QuadraticForm* form : {&a, &b}) {
+    for (Eigen::Index j = 0; j < 13; ++j) {
+      for (Eigen::Index i = 0; i < 13; ++i) {
+        const long double bound = form->error.relative * form->error.h(i) * form->error.h(j) +
+                                  form->error.b(i) * form->error.b(j);
+        EXPECT_LE(std::abs(exact(i, j) - static_cast<long double>(form->M(i, j))), bound);
+      }
+    }
+  }
+}
+
 TEST(QuadraticForm, BatchOfPlanesEqualsTheTermByTermSums) {
   std::mt19937_64 rng(31);
   std::normal_distribution<double> normal;

@@ -87,6 +87,11 @@ class QuadraticFormAccumulator {
   void addWithInformation(const Eigen::Vector3d& x, const Eigen::Vector3d& y,
                           const Eigen::Matrix3d& information, double weight = 1.0);
   void add(const Correspondence& correspondence);
+  /// add() for each correspondence: the same sums to rounding, faster where the CPU has AVX2
+  /// and FMA (the point-to-plane terms and each line's two rank-one terms are gathered into
+  /// batches for addPointToPlanes' kernel). Precondition: every correspondence is valid
+  /// (validateCorrespondence).
+  void add(const std::vector<Correspondence>& correspondences);
 
   /// The form accumulated so far, with its error bound (the accumulator may keep accumulating
   /// afterwards).
@@ -101,12 +106,12 @@ class QuadraticFormAccumulator {
   /// A term w c c^T with centred x and y.
   void addRankOne(const Eigen::Vector3d& x, const Eigen::Vector3d& y, const Eigen::Vector3d& c,
                   double weight);
-  /// addPointToPlanes by the AVX-512 kernel or else the AVX2 one, weights null for weight 1;
-  /// false (nothing added) when the CPU lacks AVX2 or FMA.
-  bool addPointToPlanesSimd(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
-                            const Eigen::Ref<const Eigen::Matrix3Xd>& y,
-                            const Eigen::Ref<const Eigen::Matrix3Xd>& normals,
-                            const double* weights);
+  /// The rank-one terms w_i c_i c_i^T of the columns (x, y uncentred; w_i = 1 when weights is
+  /// null) by the AVX-512 kernel or else the AVX2 one, added to the total without counting them
+  /// as any primitive; false (nothing added) when the CPU lacks AVX2 or FMA.
+  bool addRankOnesSimd(const Eigen::Ref<const Eigen::Matrix3Xd>& x,
+                       const Eigen::Ref<const Eigen::Matrix3Xd>& y,
+                       const Eigen::Ref<const Eigen::Matrix3Xd>& c, const double* weights);
 
   /// Sums over the terms, indexed by the upper triangles of x~ x~^T (10) and of c c^T (6), and
   /// the magnitudes that bound their rounding (FormErrorBound).

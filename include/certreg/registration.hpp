@@ -104,6 +104,8 @@ struct RegistrationResult {
   Eigen::VectorXd multipliers;
   /// Which test certified the pose; kNone unless the status is kCertified.
   CertifiedBy certified_by = CertifiedBy::kNone;
+  /// Wall time of the solve call that made this result: from the correspondences (their
+  /// validation and accumulation included) or from the form, to the certificate.
   double solve_time_us = 0.0;
   std::optional<std::size_t> offending_index;  ///< the correspondence an input error is about
   std::string reason;                          ///< why the status is not certified, if known
@@ -149,6 +151,8 @@ class Registration {
   bool acceptable(const QuadraticForm& form, RegistrationResult& invalid) const;
   // The warm start first when previous is given.
   RegistrationResult solveForm(const QuadraticForm& form, const RegistrationResult* previous);
+  RegistrationResult solveCorrespondences(const std::vector<Correspondence>& correspondences,
+                                          const RegistrationResult* previous);
   // The warm certificate from previous, when it certifies.
   std::optional<RegistrationResult> warmCertified(const QuadraticForm& form,
                                                   const MarginalForm& marginal, const Matrix10d& Q,

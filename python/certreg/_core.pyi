@@ -49,7 +49,7 @@ class Result:
         """Interior-point iterations."""
     @property
     def solve_time_us(self) -> float:
-        """The solve from the accumulated form, in microseconds."""
+        """The C++ time of the solve, in microseconds: validation, accumulation, SDP, proof."""
     @property
     def relaxation(self) -> str: ...
     @property

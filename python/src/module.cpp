@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -79,11 +80,12 @@ bool addPlanes(const Group& group, QuadraticFormAccumulator& accumulator) {
   return true;
 }
 
-// The groups' form, the correspondences checked on the way: the centroids in one pass (means
+// The groups' solve, the correspondences checked on the way: the centroids in one pass (means
 // of the scaled points, as Registration::solve computes them), the accumulation in another. Needs
 // no GIL.
 RegistrationResult solveGroups(const std::vector<Group>& groups, Registration& registration,
                                std::string& error) {
+  const auto start = std::chrono::steady_clock::now();
   py::ssize_t total = 0;
   for (const Group& group : groups) total += group.count;
   if (total == 0) {
@@ -116,7 +118,11 @@ RegistrationResult solveGroups(const std::vector<Group>& groups, Registration& r
       accumulator.add(c);
     }
   }
-  return registration.solve(accumulator.form());
+  RegistrationResult result = registration.solve(accumulator.form());
+  // As Registration::solve on correspondences: the whole call, validation and accumulation in.
+  result.solve_time_us =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+  return result;
 }
 
 RegistrationResult solveArrays(const py::object& points, const py::object& lines,
