@@ -38,13 +38,12 @@ struct RankOneChunk {
 void QuadraticFormAccumulator::add(const std::vector<Correspondence>& correspondences) {
   RankOneChunk chunk;
   auto flush = [&] {
-    const bool added = addRankOnesSimd(chunk.x.leftCols(chunk.count),
-                                       chunk.y.leftCols(chunk.count),
+    const bool added = addRankOnesSimd(chunk.x.leftCols(chunk.count), chunk.y.leftCols(chunk.count),
                                        chunk.c.leftCols(chunk.count), chunk.weights.data());
     if (!added) {
       for (Eigen::Index i = 0; i < chunk.count; ++i) {
-        addRankOne(chunk.x.col(i) - source_centre_, chunk.y.col(i) - target_centre_,
-                   chunk.c.col(i), chunk.weights(i));
+        addRankOne(chunk.x.col(i) - source_centre_, chunk.y.col(i) - target_centre_, chunk.c.col(i),
+                   chunk.weights(i));
       }
     }
     chunk.count = 0;
