@@ -95,6 +95,19 @@ add_library(certreg::tools ALIAS certreg_tools)
 target_link_libraries(certreg_tools PUBLIC certreg PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
 set_target_properties(certreg_tools PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME tools)
 
+# Pose graphs (multi-view registration): the graph, its data matrix and g2o files.
+add_library(certreg_posegraph
+  src/posegraph/pose_graph.cpp
+  src/posegraph/g2o_file.cpp)
+add_library(certreg::posegraph ALIAS certreg_posegraph)
+target_include_directories(certreg_posegraph PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(certreg_posegraph PUBLIC cxx_std_17)
+target_link_libraries(certreg_posegraph PUBLIC Eigen3::Eigen
+  PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
+set_target_properties(certreg_posegraph PROPERTIES POSITION_INDEPENDENT_CODE ON
+  EXPORT_NAME posegraph)
+
 # The PCL adapter: a TransformationEstimation and primitive classification, instantiated here
 # for the common point types.
 if(CERTREG_BUILD_PCL)
@@ -142,7 +155,7 @@ if(CERTREG_BUILD_PYTHON)
 endif()
 
 include(CMakePackageConfigHelpers)
-set(CERTREG_INSTALLED_TARGETS certreg certreg_tools)
+set(CERTREG_INSTALLED_TARGETS certreg certreg_tools certreg_posegraph)
 if(CERTREG_BUILD_PCL)
   list(APPEND CERTREG_INSTALLED_TARGETS certreg_pcl)
 endif()

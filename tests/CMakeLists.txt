@@ -12,8 +12,10 @@ add_executable(certreg_tests
   test_correspondence_file.cpp
   test_certificate.cpp
   test_robust_registration.cpp
-  test_warm_start.cpp)
-target_link_libraries(certreg_tests PRIVATE certreg::tools certreg_oracle GTest::gtest_main
+  test_warm_start.cpp
+  test_pose_graph.cpp)
+target_link_libraries(certreg_tests PRIVATE certreg::tools certreg::posegraph certreg_oracle
+  GTest::gtest_main
   certreg_warnings)
 # The accumulation kernels are tested one by one through their internal header.
 target_include_directories(certreg_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)

@@ -1,0 +1,62 @@
+#pragma once
+
+// Pose graphs: poses T_i = (R_i, t_i) in one world frame, related by noisy relative-pose
+// measurements, with the isotropic weights of SE-Sync (Rosen et al., IJRR 2019, eq. 10).
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace certreg {
+
+/// A rigid pose T_world_i: x_world = R x_i + t.
+struct Pose {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+};
+
+/// A measurement of T_i^-1 T_j, i.e. of pose j in the frame of pose i, with the cost
+/// kappa ||R_j - R_i R_ij||_F^2 + tau ||t_j - t_i - R_i t_ij||^2.
+struct PoseGraphEdge {
+  std::size_t i = 0;
+  std::size_t j = 0;
+  Eigen::Matrix3d R_ij = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t_ij = Eigen::Vector3d::Zero();
+  double kappa = 1.0;  ///< rotation weight, >= 0
+  double tau = 1.0;    ///< translation weight, >= 0
+};
+
+/// Poses 0 to pose_count - 1 and the edges between them. The cost is invariant under a common
+/// rigid motion of all poses: solvers fix pose 0.
+struct PoseGraph {
+  std::size_t pose_count = 0;
+  std::vector<PoseGraphEdge> edges;
+};
+
+/// The weights (kappa, tau) of a 6 x 6 information matrix on (translation, rotation), in g2o's
+/// order: tau = 3 / tr(Omega_tt^-1), kappa = 3 / (2 tr(Omega_RR^-1)), the isotropic weights
+/// closest to it in the information divergence (SE-Sync, as it reads g2o files). Zero where a
+/// block is not positive definite.
+struct IsotropicWeights {
+  double kappa = 0.0;
+  double tau = 0.0;
+};
+IsotropicWeights isotropicWeights(const Eigen::Matrix<double, 6, 6>& information);
+
+/// Why a pose graph cannot be solved, or "" when it can: no poses, an edge's index out of range
+/// or from a pose to itself, a non-finite value, a measured R_ij that is not a rotation (within
+/// 1e-6), a negative weight, or poses not connected by edges of positive translation weight
+/// (translations not fixed) and of positive rotation weight (rotations not fixed). Edge k's
+/// problem is reported as "edge k: reason".
+std::string poseGraphError(const PoseGraph& graph);
+
+/// The cost of poses (one a pose of the graph), summed over the edges.
+double poseGraphCost(const PoseGraph& graph, const std::vector<Pose>& poses);
+
+/// The cost as a quadratic form: cost = tr(X M X^T) for X = [t_0 ... t_(n-1) R_0 ... R_(n-1)]
+/// (3 x 4n), M symmetric positive semidefinite (4n x 4n), the translations' block first.
+Eigen::SparseMatrix<double> poseGraphDataMatrix(const PoseGraph& graph);
+
+}  // namespace certreg
