@@ -13,7 +13,8 @@ add_executable(certreg_tests
   test_certificate.cpp
   test_robust_registration.cpp
   test_warm_start.cpp
-  test_pose_graph.cpp)
+  test_pose_graph.cpp
+  test_pose_graph_solver.cpp)
 target_link_libraries(certreg_tests PRIVATE certreg::tools certreg::posegraph certreg_oracle
   GTest::gtest_main
   certreg_warnings)

@@ -6,6 +6,8 @@
 #include <limits>
 #include <numeric>
 
+#include "data_matrix.hpp"
+
 namespace certreg {
 
 namespace {
@@ -96,12 +98,15 @@ double poseGraphCost(const PoseGraph& graph, const std::vector<Pose>& poses) {
   return cost;
 }
 
-Eigen::SparseMatrix<double> poseGraphDataMatrix(const PoseGraph& graph) {
+Eigen::SparseMatrix<double> dataMatrixTerms(const PoseGraph& graph, DataMatrixTerms terms) {
   const Eigen::Index n = static_cast<Eigen::Index>(graph.pose_count);
   std::vector<Eigen::Triplet<double>> triplets;
   triplets.reserve(graph.edges.size() * 64);
   auto add = [&](Eigen::Index row, Eigen::Index col, double value) {
-    triplets.emplace_back(row, col, value);
+    triplets.emplace_back(row, col,
+                          terms == DataMatrixTerms::kValues       ? value
+                          : terms == DataMatrixTerms::kMagnitudes ? std::abs(value)
+                                                                  : 1.0);
   };
   auto rotationIndex = [n](std::size_t pose) { return n + 3 * static_cast<Eigen::Index>(pose); };
   for (const PoseGraphEdge& edge : graph.edges) {
@@ -137,6 +142,10 @@ Eigen::SparseMatrix<double> poseGraphDataMatrix(const PoseGraph& graph) {
   Eigen::SparseMatrix<double> M(4 * n, 4 * n);
   M.setFromTriplets(triplets.begin(), triplets.end());  // duplicates summed in order
   return M;
+}
+
+Eigen::SparseMatrix<double> poseGraphDataMatrix(const PoseGraph& graph) {
+  return dataMatrixTerms(graph, DataMatrixTerms::kValues);
 }
 
 }  // namespace certreg

@@ -1,0 +1,92 @@
+#include "certreg/posegraph/pose_graph_solver.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <chrono>
+#include <cmath>
+
+#include "data_matrix.hpp"
+#include "pose_graph_bound.hpp"
+#include "staircase.hpp"
+#include "translation_elimination.hpp"
+
+namespace certreg {
+
+const char* toString(PoseGraphStatus status) {
+  switch (status) {
+    case PoseGraphStatus::kCertified:
+      return "certified";
+    case PoseGraphStatus::kNotCertified:
+      return "not_certified";
+    case PoseGraphStatus::kInvalidInput:
+      return "invalid_input";
+  }
+  return "invalid_input";
+}
+
+PoseGraphResult solvePoseGraph(const PoseGraph& graph, const PoseGraphSettings& settings) {
+  const auto start = std::chrono::steady_clock::now();
+  PoseGraphResult result;
+  auto finish = [&](PoseGraphStatus status, std::string reason) {
+    result.status = status;
+    result.reason = std::move(reason);
+    result.solve_time_us =
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+    return result;
+  };
+  if (std::string error = poseGraphError(graph); !error.empty()) {
+    return finish(PoseGraphStatus::kInvalidInput, std::move(error));
+  }
+  if (graph.pose_count > settings.max_poses) {
+    return finish(PoseGraphStatus::kInvalidInput, std::to_string(graph.pose_count) +
+                                                      " poses: the dense solver takes at most " +
+                                                      std::to_string(settings.max_poses));
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(graph.pose_count);
+  if (n == 1) {  // nothing to solve: the pose at the identity, at no cost
+    result.poses.assign(1, Pose());
+    return finish(PoseGraphStatus::kCertified, "");
+  }
+  const RotationForm form =
+      eliminateTranslations(dataMatrixTerms(graph, DataMatrixTerms::kValues), n);
+  if (!form.valid) {
+    return finish(PoseGraphStatus::kInvalidInput, "translations not determined by the edges");
+  }
+  const double scale = form.Q.norm();
+  StaircaseSettings staircase;
+  staircase.initial_rank = settings.initial_rank;
+  staircase.max_rank = settings.max_rank;
+  staircase.max_iterations = settings.max_iterations;
+  staircase.gradient_tolerance = settings.gradient_tolerance * scale;
+  staircase.eigenvalue_tolerance = settings.certify_relative_gap * 1e-3 * scale;
+  const StaircaseSolution solution =
+      riemannianStaircase(form.Q, chordalRotations(form.Q), staircase);
+  result.rank = solution.rank;
+  result.iterations = solution.iterations;
+  result.min_eigenvalue = solution.min_eigenvalue;
+  int refinement_iterations = 0;
+  const Eigen::MatrixXd R =
+      refineRotations(form.Q, roundToRotations(solution.Y), staircase, refinement_iterations);
+  result.iterations += refinement_iterations;
+  result.poses = posesOf(form, R);
+  result.cost = poseGraphCost(graph, result.poses);
+  const long double upper = provedPoseGraphCost(graph, result.poses);
+  const long double lower = provedPoseGraphBound(
+      graph, solution.Lambda, std::max(0.0L, -static_cast<long double>(solution.min_eigenvalue)));
+  result.lower_bound = static_cast<double>(lower);
+  result.absolute_gap = static_cast<double>(upper - lower);
+  result.relative_gap = upper == 0.0L ? 0.0 : static_cast<double>((upper - lower) / upper);
+  if (!std::isfinite(static_cast<double>(lower))) {
+    return finish(PoseGraphStatus::kNotCertified,
+                  solution.converged ? "the lower bound could not be proved"
+                                     : "the staircase did not reach a PSD certificate");
+  }
+  const bool closed =
+      result.absolute_gap <= settings.certify_relative_gap * static_cast<double>(upper) ||
+      result.absolute_gap <= settings.certify_absolute_gap * scale;
+  if (!closed) {
+    return finish(PoseGraphStatus::kNotCertified, "the gap to the proved bound is open");
+  }
+  return finish(PoseGraphStatus::kCertified, "");
+}
+
+}  // namespace certreg
