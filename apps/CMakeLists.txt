@@ -16,9 +16,10 @@ target_link_libraries(certreg_cli PUBLIC CLI11::CLI11 PRIVATE certreg::certreg c
 
 add_executable(certreg_app certreg/main.cpp certreg/solve_command.cpp
   certreg/generate_command.cpp certreg/eval_command.cpp certreg/soak_command.cpp
-  certreg/certificate_json.cpp)
+  certreg/certificate_json.cpp certreg/posegraph_command.cpp)
 set_target_properties(certreg_app PROPERTIES OUTPUT_NAME certreg)
-target_link_libraries(certreg_app PRIVATE certreg::tools certreg_evaluation certreg_cli
+target_link_libraries(certreg_app PRIVATE certreg::tools certreg::posegraph certreg_evaluation
+  certreg_cli
   nlohmann_json::nlohmann_json certreg_warnings)
 set(certreg_executables certreg_app)
 if(CERTREG_BUILD_PCL)

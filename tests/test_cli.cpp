@@ -667,3 +667,62 @@ TEST(CliIcp, SceneLayoutIsChosenAndValidated) {
 #endif
 
 }  // namespace
+
+namespace {
+
+// A square loop of four poses with a chord, measured without noise, in g2o's format.
+constexpr const char* kSquareGraph =
+    "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\n"
+    "EDGE_SE3:QUAT 0 1 1 0 0 0 0 0.7071067811865476 0.7071067811865476 "
+    "4 0 0 0 0 0 4 0 0 0 0 4 0 0 0 9 0 0 9 0 9\n"
+    "EDGE_SE3:QUAT 1 2 1 0 0 0 0 0.7071067811865476 0.7071067811865476 "
+    "4 0 0 0 0 0 4 0 0 0 0 4 0 0 0 9 0 0 9 0 9\n"
+    "EDGE_SE3:QUAT 2 3 1 0 0 0 0 0.7071067811865476 0.7071067811865476 "
+    "4 0 0 0 0 0 4 0 0 0 0 4 0 0 0 9 0 0 9 0 9\n"
+    "EDGE_SE3:QUAT 3 0 1 0 0 0 0 0.7071067811865476 0.7071067811865476 "
+    "4 0 0 0 0 0 4 0 0 0 0 4 0 0 0 9 0 0 9 0 9\n"
+    "EDGE_SE3:QUAT 0 2 1 1 0 0 0 1 0 "
+    "4 0 0 0 0 0 4 0 0 0 0 4 0 0 0 9 0 0 9 0 9\n";
+
+}  // namespace
+
+TEST(Cli, PoseGraphCertifiesAndWritesTheOptimalPoses) {
+  const std::string input = writeTemp("square.g2o", kSquareGraph);
+  const std::string output = testing::TempDir() + "square_solved.g2o";
+  const CliRun run = runCli("posegraph --json " + input + " -o " + output);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json result = nlohmann::json::parse(run.out);
+  EXPECT_EQ(result["status"], "certified");
+  EXPECT_EQ(result["pose_count"], 4);
+  EXPECT_EQ(result["edge_count"], 5);
+  EXPECT_LT(result["cost"].get<double>(), 1e-18);  // noise-free
+  EXPECT_LE(result["lower_bound"].get<double>(), result["cost"].get<double>());
+  ASSERT_EQ(result["poses"].size(), 4u);
+  ASSERT_EQ(result["edges"].size(), 5u);
+  // Pose 2: two quarter turns about z from the origin and along the square, (1, 1, 0) and
+  // a half turn, q = (0, 0, 1, 0) up to sign.
+  const nlohmann::json& pose = result["poses"][2];
+  EXPECT_NEAR(pose["t"][0].get<double>(), 1.0, 1e-9);
+  EXPECT_NEAR(pose["t"][1].get<double>(), 1.0, 1e-9);
+  EXPECT_NEAR(std::abs(pose["q"][2].get<double>()), 1.0, 1e-9);
+  EXPECT_GE(result["time_ms"].get<double>(), 0.0);
+  // The written file has the solved poses and the edges as read.
+  std::ifstream written(output);
+  std::string line;
+  int vertices = 0, edges = 0;
+  while (std::getline(written, line)) {
+    vertices += line.rfind("VERTEX_SE3:QUAT", 0) == 0;
+    edges += line.rfind("EDGE_SE3:QUAT", 0) == 0;
+  }
+  EXPECT_EQ(vertices, 4);
+  EXPECT_EQ(edges, 5);
+  std::remove(output.c_str());
+}
+
+TEST(Cli, PoseGraphReportsAMalformedFileWithItsLine) {
+  const std::string input =
+      writeTemp("bad.g2o", "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\nEDGE_SE3:QUAT 0 1 1 0 0\n");
+  const CliRun run = runCli("posegraph " + input);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_EQ(run.err, input + ":2: EDGE_SE3:QUAT needs 30 numbers, got 5\n");
+}

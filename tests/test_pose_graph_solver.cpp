@@ -6,6 +6,9 @@
 
 #include "certreg/posegraph/g2o_file.hpp"
 #include "certreg/posegraph/pose_graph_solver.hpp"
+#include "posegraph/data_matrix.hpp"
+#include "posegraph/staircase.hpp"
+#include "posegraph/translation_elimination.hpp"
 
 namespace certreg {
 namespace {
@@ -91,6 +94,35 @@ TEST(PoseGraphSolver, NoisyGraphsAreCertifiedBelowTheTruthsCost) {
   }
 }
 
+TEST(PoseGraphSolver, StaircaseClimbsFromRankThreeToTheSameOptimum) {
+  // From random rotations at rank 3 (O(3)^n) on very noisy loops the trust region can stop at
+  // a saddle; the staircase then climbs, and every start ends at the same certified optimum.
+  int climbed = 0;
+  for (std::uint64_t seed = 20; seed < 30; ++seed) {
+    const Problem problem = loopProblem(10, 0.6, seed);
+    const RotationForm form =
+        eliminateTranslations(dataMatrixTerms(problem.graph, DataMatrixTerms::kValues), 10);
+    ASSERT_TRUE(form.valid);
+    StaircaseSettings settings;
+    settings.gradient_tolerance = 1e-10 * form.Q.norm();
+    settings.eigenvalue_tolerance = 1e-9 * form.Q.norm();
+    settings.max_rank = 12;
+    const StaircaseSolution reference =
+        riemannianStaircase(form.Q, chordalRotations(form.Q), settings);
+    std::mt19937_64 rng(seed);
+    Eigen::MatrixXd start(3, 30);
+    for (int i = 0; i < 10; ++i) start.middleCols<3>(3 * i) = randomRotation(rng);
+    settings.initial_rank = 3;
+    const StaircaseSolution climb = riemannianStaircase(form.Q, start, settings);
+    ASSERT_TRUE(reference.converged) << seed;
+    ASSERT_TRUE(climb.converged) << seed;
+    const double optimum = (reference.Y * form.Q * reference.Y.transpose()).trace();
+    EXPECT_NEAR((climb.Y * form.Q * climb.Y.transpose()).trace(), optimum, 1e-8 * optimum) << seed;
+    climbed += climb.rank > 3;
+  }
+  EXPECT_GT(climbed, 0);  // the escape was exercised
+}
+
 TEST(PoseGraphSolver, RejectsGraphsItCannotSolve) {
   Problem problem = loopProblem(6, 0.01, 9);
   problem.graph.edges[0].kappa = -1.0;
@@ -109,15 +141,19 @@ TEST(PoseGraphSolver, CertifiesTheSmallBenchmarkGraphs) {
   if (!std::filesystem::is_directory(folder)) {
     GTEST_SKIP() << "no pose graphs at " << folder << " (the shared data folder is absent)";
   }
-  for (const char* name : {"tinyGrid3D.g2o", "smallGrid3D.g2o"}) {
+  // Golden values: SE-Sync's optimal poses (its C++ release, default options) evaluated in
+  // this objective (quaternions normalised), which it meets to its own tolerance.
+  const std::pair<const char*, double> graphs[] = {{"tinyGrid3D.g2o", 18.5193664617138},
+                                                   {"smallGrid3D.g2o", 1025.39805563314}};
+  for (const auto& [name, se_sync_cost] : graphs) {
     const G2oFile file = readG2oFile((folder / name).string());
     ASSERT_TRUE(file.ok()) << describeError(name, file);
     const PoseGraphResult result = solvePoseGraph(file.graph);
     ASSERT_EQ(result.status, PoseGraphStatus::kCertified) << name << ": " << result.reason;
+    EXPECT_LE(result.cost, se_sync_cost) << name;
+    EXPECT_NEAR(result.cost, se_sync_cost, 1e-8 * se_sync_cost) << name;
+    EXPECT_LE(result.lower_bound, result.cost) << name;
     EXPECT_LE(result.cost, poseGraphCost(file.graph, file.initial_poses)) << name;
-    std::cout << name << ": cost " << result.cost << " bound " << result.lower_bound << " rank "
-              << result.rank << " iterations " << result.iterations << " time "
-              << result.solve_time_us << " us\n";
   }
 }
 

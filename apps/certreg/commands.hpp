@@ -15,6 +15,7 @@ Command addSolveCommand(CLI::App& app);
 Command addGenerateCommand(CLI::App& app);
 Command addEvalCommand(CLI::App& app);
 Command addSoakCommand(CLI::App& app);
+Command addPoseGraphCommand(CLI::App& app);
 
 /// The commands that need PCL run in the executable certreg-pcl, so that the others start
 /// without loading PCL and VTK; certreg hands them over with their arguments.

@@ -38,7 +38,8 @@ Command addPclCommand(CLI::App& app, const char* name, const char* summary, char
 std::vector<Command> addCommands(CLI::App& app, char** argv) {
   std::vector<Command> commands = {
       certreg::app::addSolveCommand(app), certreg::app::addGenerateCommand(app),
-      certreg::app::addEvalCommand(app), certreg::app::addSoakCommand(app)};
+      certreg::app::addEvalCommand(app), certreg::app::addSoakCommand(app),
+      certreg::app::addPoseGraphCommand(app)};
 #ifdef CERTREG_HAVE_PCL
   commands.push_back(addPclCommand(app, "icp", certreg::app::kIcpSummary, argv));
   commands.push_back(addPclCommand(app, "align", certreg::app::kAlignSummary, argv));

@@ -1,5 +1,6 @@
 #include "pose_graph_bound.hpp"
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <limits>
 
@@ -28,35 +29,38 @@ long double lowerToDouble(long double value) {
   return rounded;
 }
 
-// Whether G - diag(shift) is PSD: Cholesky on it less its own allowance runs to completion.
-// If Cholesky completes on G', L L^T = G' + E with |E_jk| <= theta d_j d_k, d_j^2 = G'_jj,
-// theta = gamma_(N+1) / (1 - gamma_(N+1)) (Demmel 1989, Higham Thm. 10.3), and theta d d^T <=
+// `value` rounded to a double toward plus infinity.
+double upToDouble(long double value) {
+  double rounded = static_cast<double>(value);
+  if (static_cast<long double>(rounded) < value) {
+    rounded = std::nextafter(rounded, std::numeric_limits<double>::infinity());
+  }
+  return rounded;
+}
+
+// Whether G - diag(shift) is PSD: Cholesky in double on it less its own allowance runs to
+// completion. If Cholesky completes on G', L L^T = G' + E with |E_jk| <= theta d_j d_k,
+// d_j^2 = G'_jj, theta = gamma_(N+1) / (1 - gamma_(N+1)) (Demmel 1989, Higham Thm. 10.3; for
+// any order of the sums, so for Eigen's blocked factorisation), and theta d d^T <=
 // theta (sum_k d_k) diag(d) in the PSD order; the diagonal's subtraction adds u |G_jj|.
-bool provedPositiveSemidefinite(MatrixXld G, const VectorXld& shift) {
+bool provedPositiveSemidefinite(Eigen::MatrixXd G, const VectorXld& shift) {
   const Eigen::Index N = G.rows();
-  const long double g = gamma<long double>(static_cast<long double>(N + 1));
+  const long double g = gamma<double>(static_cast<long double>(N + 1));
   const long double theta = g / (1.0L - g);
-  const long double u = unitRoundoff<long double>();
+  const long double u = unitRoundoff<double>();
   VectorXld diagonal_root(N);
-  for (Eigen::Index j = 0; j < N; ++j) diagonal_root(j) = std::sqrt(std::max(G(j, j), 0.0L));
+  for (Eigen::Index j = 0; j < N; ++j) {
+    diagonal_root(j) = std::sqrt(std::max(static_cast<long double>(G(j, j)), 0.0L));
+  }
   const long double root_sum = diagonal_root.sum();
   for (Eigen::Index j = 0; j < N; ++j) {
-    G(j, j) -= roundedUp(shift(j) + theta * root_sum * diagonal_root(j) + u * std::abs(G(j, j)));
+    G(j, j) -= upToDouble(roundedUp(shift(j) + theta * root_sum * diagonal_root(j) +
+                                    u * std::abs(static_cast<long double>(G(j, j)))));
   }
-  // Left-looking Cholesky in the lower triangle.
-  for (Eigen::Index j = 0; j < N; ++j) {
-    long double pivot = G(j, j);
-    for (Eigen::Index k = 0; k < j; ++k) pivot -= G(j, k) * G(j, k);
-    if (!(pivot > 0.0L) || !std::isfinite(pivot)) return false;
-    const long double root = std::sqrt(pivot);
-    G(j, j) = root;
-    for (Eigen::Index i = j + 1; i < N; ++i) {
-      long double entry = G(i, j);
-      for (Eigen::Index k = 0; k < j; ++k) entry -= G(i, k) * G(j, k);
-      G(i, j) = entry / root;
-    }
-  }
-  return true;
+  const Eigen::LLT<Eigen::MatrixXd> llt(G);
+  if (llt.info() != Eigen::Success) return false;
+  const Eigen::VectorXd pivots = llt.matrixLLT().diagonal();
+  return pivots.allFinite() && (pivots.array() > 0.0).all();
 }
 
 }  // namespace
@@ -73,9 +77,9 @@ long double provedPoseGraphBound(const PoseGraph& graph, const std::vector<Eigen
   const Eigen::MatrixXd counts(dataMatrixTerms(graph, DataMatrixTerms::kCounts));
   // K over the unknowns but pose 0's translation (M's index 0), and F, the bound on each
   // entry's distance from the exact one: gamma_(count + 1) of the magnitudes for M's rounding
-  // (data_matrix.hpp), u' (|M| + |Lambda|) for the subtraction of Lambda in long double.
+  // (data_matrix.hpp), u' (|M| + |Lambda|) for the subtraction of Lambda.
   const Eigen::Index N = 4 * n - 1;
-  MatrixXld K(N, N);
+  Eigen::MatrixXd K(N, N);
   MatrixXld F(N, N);
   for (Eigen::Index col = 0; col < N; ++col) {
     for (Eigen::Index row = 0; row < N; ++row) {
@@ -83,7 +87,7 @@ long double provedPoseGraphBound(const PoseGraph& graph, const std::vector<Eigen
       F(row, col) = gamma<double>(counts(row + 1, col + 1) + 1.0) * magnitudes(row + 1, col + 1);
     }
   }
-  const long double u = unitRoundoff<long double>();
+  const long double u = unitRoundoff<double>();
   long double trace = 0.0L, trace_magnitude = 0.0L;
   for (Eigen::Index i = 0; i < n; ++i) {
     const Eigen::Matrix3d& block = Lambda[static_cast<std::size_t>(i)];
@@ -104,29 +108,34 @@ long double provedPoseGraphBound(const PoseGraph& graph, const std::vector<Eigen
   VectorXld shift(N);
   for (Eigen::Index j = 0; j < N; ++j) shift(j) = roundedUp(F.row(j).sum());
   // sigma: the estimate and, a margin on, what the proof subtracts on the rotations' diagonal.
-  const long double g = gamma<long double>(static_cast<long double>(N + 1));
+  const long double g = gamma<double>(static_cast<long double>(N + 1));
   long double root_sum = 0.0L, largest_needed = 0.0L;
-  for (Eigen::Index j = 0; j < N; ++j) root_sum += std::sqrt(std::max(K(j, j), 0.0L));
+  for (Eigen::Index j = 0; j < N; ++j) {
+    root_sum += std::sqrt(std::max(static_cast<long double>(K(j, j)), 0.0L));
+  }
   for (Eigen::Index j = n - 1; j < N; ++j) {
-    const long double root = std::sqrt(std::max(K(j, j) + shift_estimate, 0.0L));
+    const long double diagonal = K(j, j);
+    const long double root = std::sqrt(std::max(diagonal + shift_estimate, 0.0L));
     largest_needed =
-        std::max(largest_needed, shift(j) + 2.0L * g * root_sum * root + u * std::abs(K(j, j)));
+        std::max(largest_needed, shift(j) + 2.0L * g * root_sum * root + u * std::abs(diagonal));
   }
   long double margin = kFirstMargin;
   for (int attempt = 0; attempt < kProofTries; ++attempt, margin *= kMarginGrowth) {
     const long double sigma = roundedUp((1.0L + margin) * (shift_estimate + largest_needed) +
                                         std::numeric_limits<long double>::min());
-    MatrixXld G = K;
+    const double sigma_up = upToDouble(sigma);
+    Eigen::MatrixXd G = K;
     VectorXld allowance = shift;
     for (Eigen::Index j = n - 1; j < N; ++j) {
-      allowance(j) += roundedUp(u * (std::abs(G(j, j)) + sigma));  // the addition's rounding
-      G(j, j) += sigma;
+      // The addition's rounding.
+      allowance(j) += roundedUp(u * (std::abs(static_cast<long double>(G(j, j))) + sigma_up));
+      G(j, j) += sigma_up;
     }
     if (!provedPositiveSemidefinite(G, allowance)) continue;
     // cost(R, t) >= tr(Lambda) - sigma sum_j |X col j|^2 over the rotations' 3n columns, each
     // a column of a rotation, of norm 1; the sums' roundings within gamma_(3n + 2) of their
     // magnitudes.
-    const long double total_shift = 3.0L * static_cast<long double>(n) * sigma;
+    const long double total_shift = 3.0L * static_cast<long double>(n) * sigma_up;
     const long double rounding =
         roundedUp(gamma<long double>(3.0L * static_cast<long double>(n) + 2.0L) *
                   (trace_magnitude + total_shift));

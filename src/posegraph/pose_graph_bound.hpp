@@ -11,7 +11,7 @@ namespace certreg {
 
 /// A lower bound on the cost of every set of poses, for the graph's data in exact arithmetic:
 /// tr(Lambda) - 3n sigma once K = M - diag(0, Lambda) + diag(0, sigma I) (pose 0's translation
-/// dropped) is proved positive semidefinite by a Cholesky factorisation in long double, less
+/// dropped) is proved positive semidefinite by a Cholesky factorisation, less
 /// the allowances for the roundings of M, of K and of the factorisation. sigma starts from
 /// shift_estimate (about -lambda_min(Q - Lambda), 0 when that is PSD) and grows over a few
 /// tries; -infinity when none proves it.

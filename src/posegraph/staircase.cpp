@@ -201,13 +201,15 @@ StaircaseSolution riemannianStaircase(const Eigen::MatrixXd& Q, const Eigen::Mat
     for (Eigen::Index i = 0; i < n; ++i) {
       S.block<3, 3>(3 * i, 3 * i) -= point.Lambda[static_cast<std::size_t>(i)];
     }
-    const Eigen::SelfAdjointEigenSolver<Matrix> eigen(S);
+    // The eigenvalues alone unless the staircase climbs: the eigenvectors cost twice as much.
+    Eigen::SelfAdjointEigenSolver<Matrix> eigen(S, Eigen::EigenvaluesOnly);
     solution.Y = point.Y;
     solution.Lambda = point.Lambda;
     solution.min_eigenvalue = eigen.eigenvalues()(0);
     solution.rank = rank;
     solution.converged = stationary && solution.min_eigenvalue >= -settings.eigenvalue_tolerance;
     if (solution.converged || rank == settings.max_rank) break;
+    eigen.compute(S);
     // Escape the saddle along the eigenvector of the most negative eigenvalue, in a new row
     // (tangent at [Y; 0]), halving the step until the cost decreases (SE-Sync sec. 4.1.2).
     Matrix Y_up = Matrix::Zero(rank + 1, 3 * n);
