@@ -95,21 +95,19 @@ add_library(certreg::tools ALIAS certreg_tools)
 target_link_libraries(certreg_tools PUBLIC certreg PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
 set_target_properties(certreg_tools PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME tools)
 
-# Pose graphs (multi-view registration): the graph, its data matrix and g2o files.
+# Pose graphs (multi-view registration): the graph, its certified solve, g2o files, and edges
+# from pairwise registrations.
 add_library(certreg_posegraph
   src/posegraph/pose_graph.cpp
   src/posegraph/g2o_file.cpp
   src/posegraph/translation_elimination.cpp
   src/posegraph/staircase.cpp
   src/posegraph/pose_graph_bound.cpp
-  src/posegraph/pose_graph_solver.cpp)
+  src/posegraph/pose_graph_solver.cpp
+  src/posegraph/pairwise_edges.cpp)
 add_library(certreg::posegraph ALIAS certreg_posegraph)
-target_include_directories(certreg_posegraph PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_compile_features(certreg_posegraph PUBLIC cxx_std_17)
 target_include_directories(certreg_posegraph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(certreg_posegraph PUBLIC Eigen3::Eigen
-  PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
+target_link_libraries(certreg_posegraph PUBLIC certreg PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
 set_target_properties(certreg_posegraph PROPERTIES POSITION_INDEPENDENT_CODE ON
   EXPORT_NAME posegraph)
 

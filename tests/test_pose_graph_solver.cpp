@@ -5,7 +5,9 @@
 #include <random>
 
 #include "certreg/posegraph/g2o_file.hpp"
+#include "certreg/posegraph/pairwise_edges.hpp"
 #include "certreg/posegraph/pose_graph_solver.hpp"
+#include "certreg/registration.hpp"
 #include "posegraph/data_matrix.hpp"
 #include "posegraph/staircase.hpp"
 #include "posegraph/translation_elimination.hpp"
@@ -155,6 +157,112 @@ TEST(PoseGraphSolver, CertifiesTheSmallBenchmarkGraphs) {
     EXPECT_LE(result.lower_bound, result.cost) << name;
     EXPECT_LE(result.cost, poseGraphCost(file.graph, file.initial_poses)) << name;
   }
+}
+
+TEST(PairwiseEdges, PointToPointFormGivesItsSecondMoments) {
+  // For point-to-point terms the pairwise Hessian is (sum w x~ x~^T) kron I_3 exactly: Omega is
+  // that sum, in the caller's frame (the form is centred on the centroids).
+  std::mt19937_64 rng(31);
+  std::normal_distribution<double> normal;
+  const Eigen::Matrix3d R = randomRotation(rng);
+  const Eigen::Vector3d t(2.0, -1.0, 0.5);
+  std::vector<Correspondence> correspondences;
+  Eigen::Matrix4d expected = Eigen::Matrix4d::Zero();
+  for (int k = 0; k < 20; ++k) {
+    const Eigen::Vector3d x =
+        Eigen::Vector3d(3.0, 1.0, -2.0) + Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    const double weight = 0.5 + 0.1 * k;
+    correspondences.push_back(Correspondence::pointToPoint(
+        x, R * x + t + 0.01 * Eigen::Vector3d(normal(rng), normal(rng), normal(rng)), weight));
+    Eigen::Vector4d x_h;
+    x_h << x, 1.0;
+    expected += weight * x_h * x_h.transpose();
+  }
+  const QuadraticForm form = buildQuadraticForm(correspondences);
+  const Eigen::Matrix4d omega = pairwiseWeightMatrix(form);
+  EXPECT_LT((omega - expected).norm(), 1e-11 * expected.norm());
+  const RegistrationResult result = Registration().solve(form);
+  ASSERT_TRUE(result.certified());
+  const PoseGraphEdge edge = pairwiseEdge(4, 7, result, form);
+  EXPECT_EQ(edge.i, 4u);
+  EXPECT_EQ(edge.j, 7u);
+  EXPECT_EQ(edge.R_ij, result.R_target_source);
+  EXPECT_EQ(edge.t_ij, result.t_target_source);
+  // The edge's cost between poses T_i and T_j = T_i T: the pairwise cost's rise at T, exactly
+  // for point-to-point terms up to the linear term, which vanishes along the optimum's rotation.
+  PoseGraph graph;
+  graph.pose_count = 8;
+  graph.edges = {edge};
+  std::vector<Pose> poses(8);
+  poses[4].R = randomRotation(rng);
+  poses[4].t = Eigen::Vector3d(1.0, 2.0, 3.0);
+  const Eigen::Vector3d shift(0.1, -0.2, 0.05);
+  poses[7].R = poses[4].R * result.R_target_source;
+  poses[7].t = poses[4].t + poses[4].R * (result.t_target_source + shift);
+  // Moving T's translation by `shift`: the pairwise cost rises by w |shift|^2 summed (the
+  // optimal translation has no linear term), which Omega_33 |shift|^2 gives.
+  const double rise = form.cost(result.R_target_source, result.t_target_source + shift) -
+                      form.cost(result.R_target_source, result.t_target_source);
+  EXPECT_NEAR(poseGraphCost(graph, poses), rise, 1e-9 * rise);
+}
+
+TEST(PairwiseEdges, MultiViewGraphFromCertifiedPairsBeatsChaining) {
+  // Eight scans of one random point set at known poses around a loop; each scan's points seen
+  // with noise. Certified point-to-point registrations of neighbours and a loop closure give
+  // the edges; the certified graph's summed pose errors are below 0.7 times chaining's.
+  std::mt19937_64 rng(47);
+  std::normal_distribution<double> normal;
+  const std::size_t scans = 16;
+  std::vector<Eigen::Vector3d> world(30);
+  for (Eigen::Vector3d& p : world) p = 3.0 * Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+  std::vector<Pose> truth(scans);
+  for (std::size_t k = 1; k < scans; ++k) {
+    truth[k].R = Eigen::AngleAxisd(0.2 * static_cast<double>(k), Eigen::Vector3d::UnitZ()) *
+                 Eigen::AngleAxisd(0.1 * normal(rng), Eigen::Vector3d::UnitX()).matrix();
+    truth[k].t = Eigen::Vector3d(normal(rng), normal(rng), 0.2 * normal(rng));
+  }
+  // Scan k's points in its own frame, x_k = T_k^-1 p with noise, observed afresh for each pair
+  // (as different overlaps would be): the pairs' errors are independent, and chaining drifts.
+  auto observe = [&](std::size_t k) {
+    std::vector<Eigen::Vector3d> points;
+    points.reserve(world.size());
+    for (const Eigen::Vector3d& p : world) {
+      points.emplace_back(truth[k].R.transpose() * (p - truth[k].t) +
+                          0.1 * Eigen::Vector3d(normal(rng), normal(rng), normal(rng)));
+    }
+    return points;
+  };
+  PoseGraph graph;
+  graph.pose_count = scans;
+  std::vector<RegistrationResult> chain;
+  Registration registration;
+  auto addPair = [&](std::size_t target, std::size_t source) {
+    const std::vector<Eigen::Vector3d> in_source = observe(source), in_target = observe(target);
+    std::vector<Correspondence> correspondences;
+    for (std::size_t m = 0; m < world.size(); ++m) {
+      correspondences.push_back(Correspondence::pointToPoint(in_source[m], in_target[m]));
+    }
+    const QuadraticForm form = buildQuadraticForm(correspondences);
+    RegistrationResult result = registration.solve(form);
+    EXPECT_TRUE(result.certified()) << target << " <- " << source;
+    graph.edges.push_back(pairwiseEdge(target, source, result, form));
+    return result;
+  };
+  for (std::size_t k = 0; k + 1 < scans; ++k) chain.push_back(addPair(k, k + 1));
+  addPair(scans - 1, 0);
+  addPair(0, scans / 2);
+  const PoseGraphResult result = solvePoseGraph(graph);
+  ASSERT_EQ(result.status, PoseGraphStatus::kCertified) << result.reason;
+  Pose chained;
+  double graph_error = 0.0, chained_error = 0.0;
+  for (std::size_t k = 1; k < scans; ++k) {
+    chained.t = chained.t + chained.R * chain[k - 1].t_target_source;
+    chained.R = chained.R * chain[k - 1].R_target_source;
+    graph_error +=
+        angleBetween(result.poses[k].R, truth[k].R) + (result.poses[k].t - truth[k].t).norm();
+    chained_error += angleBetween(chained.R, truth[k].R) + (chained.t - truth[k].t).norm();
+  }
+  EXPECT_LT(graph_error, 0.7 * chained_error) << graph_error << " vs " << chained_error;
 }
 
 }  // namespace

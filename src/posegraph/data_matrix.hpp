@@ -9,9 +9,9 @@
 namespace certreg {
 
 /// kValues: poseGraphDataMatrix. kMagnitudes: the sums of the terms' magnitudes, entry by entry.
-/// kCounts: how many terms each entry sums. A term is a product of at most three data values
-/// (kappa R_ab, tau t_a, tau t_a t_b), so |M_exact - M| <= gamma_(count + 1) magnitudes, entry
-/// by entry, M_exact the matrix of the data in exact arithmetic.
+/// kCounts: how many terms each entry sums. Each edge adds A Omega A^T (D = X A), a term a
+/// product A_u Omega_cd A_v of three data values, so |M_exact - M| <= gamma_(count + 1)
+/// magnitudes, entry by entry, M_exact the matrix of the data in exact arithmetic.
 enum class DataMatrixTerms { kValues, kMagnitudes, kCounts };
 Eigen::SparseMatrix<double> dataMatrixTerms(const PoseGraph& graph, DataMatrixTerms terms);
 

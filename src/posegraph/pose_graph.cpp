@@ -1,6 +1,7 @@
 #include "certreg/posegraph/pose_graph.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
 #include <limits>
@@ -13,6 +14,7 @@ namespace certreg {
 namespace {
 
 constexpr double kRotationTolerance = 1e-6;  // of |R^T R - I| and |det R - 1| for measured R_ij
+constexpr double kWeightMatrixTolerance = 1e-12;  // relative, of Omega's symmetry and eigenvalues
 
 // Whether every pose is reached from pose 0 by the edges `uses` accepts (union-find).
 template <typename Uses>
@@ -33,6 +35,38 @@ bool connected(const PoseGraph& graph, Uses uses) {
     }
   }
   return components == 1;
+}
+
+// A_e Omega A_e^T for D = X A_e (A_e: 4n x 4, at most 17 non-zeros): every product
+// A_u Omega_(c_u c_v) A_v of two non-zeros once, added to (p_u, p_v) and to (p_v, p_u) together
+// so that the sums are symmetric to the bit.
+template <typename Add>
+void addWeightedEdge(const PoseGraphEdge& edge, Eigen::Index n, Add& add) {
+  struct Entry {
+    Eigen::Index row;  // of X's column
+    int column;        // of D
+    double value;
+  };
+  std::vector<Entry> entries;
+  const Eigen::Index ti = static_cast<Eigen::Index>(edge.i);
+  const Eigen::Index tj = static_cast<Eigen::Index>(edge.j);
+  const Eigen::Index ri = n + 3 * ti, rj = n + 3 * tj;
+  for (int c = 0; c < 3; ++c) {  // D's column c: (R_j)_c - sum_a (R_i)_a R_ij(a, c)
+    entries.push_back({rj + c, c, 1.0});
+    for (int a = 0; a < 3; ++a) entries.push_back({ri + a, c, -edge.R_ij(a, c)});
+  }
+  entries.push_back({tj, 3, 1.0});  // D's column 3: t_j - t_i - sum_a (R_i)_a t_ij(a)
+  entries.push_back({ti, 3, -1.0});
+  for (int a = 0; a < 3; ++a) entries.push_back({ri + a, 3, -edge.t_ij(a)});
+  const Eigen::Matrix4d omega = edge.omega();
+  for (std::size_t u = 0; u < entries.size(); ++u) {
+    for (std::size_t v = u; v < entries.size(); ++v) {
+      const double value =
+          entries[u].value * omega(entries[u].column, entries[v].column) * entries[v].value;
+      add(entries[u].row, entries[v].row, value);
+      if (u != v) add(entries[v].row, entries[u].row, value);
+    }
+  }
 }
 
 // tr(B^-1) of a symmetric block, or infinity when it is not positive definite.
@@ -57,6 +91,16 @@ IsotropicWeights isotropicWeights(const Eigen::Matrix<double, 6, 6>& information
   return weights;
 }
 
+Eigen::Matrix4d PoseGraphEdge::omega() const {
+  if (weight_matrix) {
+    // The upper triangle, mirrored: exactly symmetric.
+    Eigen::Matrix4d omega = weight_matrix->triangularView<Eigen::Upper>();
+    omega.triangularView<Eigen::StrictlyLower>() = omega.transpose();
+    return omega;
+  }
+  return Eigen::Vector4d(kappa, kappa, kappa, tau).asDiagonal();
+}
+
 std::string poseGraphError(const PoseGraph& graph) {
   if (graph.pose_count == 0) return "no poses";
   for (std::size_t k = 0; k < graph.edges.size(); ++k) {
@@ -70,7 +114,21 @@ std::string poseGraphError(const PoseGraph& graph) {
         !std::isfinite(edge.tau)) {
       return at + "non-finite value";
     }
-    if (edge.kappa < 0.0 || edge.tau < 0.0) return at + "negative weight";
+    if (edge.weight_matrix) {
+      const Eigen::Matrix4d& omega = *edge.weight_matrix;
+      if (!omega.allFinite()) return at + "non-finite value";
+      const double largest = omega.cwiseAbs().maxCoeff();
+      if ((omega - omega.transpose()).cwiseAbs().maxCoeff() > kWeightMatrixTolerance * largest) {
+        return at + "weight matrix is not symmetric";
+      }
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eigen(edge.omega(),
+                                                                 Eigen::EigenvaluesOnly);
+      if (eigen.eigenvalues()(0) < -kWeightMatrixTolerance * largest) {
+        return at + "weight matrix is not positive semidefinite";
+      }
+    } else if (edge.kappa < 0.0 || edge.tau < 0.0) {
+      return at + "negative weight";
+    }
     const double orthogonality =
         (edge.R_ij.transpose() * edge.R_ij - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
     if (orthogonality > kRotationTolerance ||
@@ -78,10 +136,12 @@ std::string poseGraphError(const PoseGraph& graph) {
       return at + "measured R_ij is not a rotation";
     }
   }
-  if (!connected(graph, [](const PoseGraphEdge& edge) { return edge.tau > 0.0; })) {
+  if (!connected(graph, [](const PoseGraphEdge& edge) { return edge.omega()(3, 3) > 0.0; })) {
     return "poses not connected by edges of positive translation weight";
   }
-  if (!connected(graph, [](const PoseGraphEdge& edge) { return edge.kappa > 0.0; })) {
+  if (!connected(graph, [](const PoseGraphEdge& edge) {
+        return edge.omega().topLeftCorner<3, 3>().trace() > 0.0;
+      })) {
     return "poses not connected by edges of positive rotation weight";
   }
   return "";
@@ -92,8 +152,10 @@ double poseGraphCost(const PoseGraph& graph, const std::vector<Pose>& poses) {
   for (const PoseGraphEdge& edge : graph.edges) {
     const Pose& from = poses[edge.i];
     const Pose& to = poses[edge.j];
-    cost += edge.kappa * (to.R - from.R * edge.R_ij).squaredNorm() +
-            edge.tau * (to.t - from.t - from.R * edge.t_ij).squaredNorm();
+    Eigen::Matrix<double, 3, 4> D;
+    D.leftCols<3>() = to.R - from.R * edge.R_ij;
+    D.col(3) = to.t - from.t - from.R * edge.t_ij;
+    cost += (D * edge.omega() * D.transpose()).trace();
   }
   return cost;
 }
@@ -101,44 +163,14 @@ double poseGraphCost(const PoseGraph& graph, const std::vector<Pose>& poses) {
 Eigen::SparseMatrix<double> dataMatrixTerms(const PoseGraph& graph, DataMatrixTerms terms) {
   const Eigen::Index n = static_cast<Eigen::Index>(graph.pose_count);
   std::vector<Eigen::Triplet<double>> triplets;
-  triplets.reserve(graph.edges.size() * 64);
+  triplets.reserve(graph.edges.size() * 17 * 17);
   auto add = [&](Eigen::Index row, Eigen::Index col, double value) {
     triplets.emplace_back(row, col,
                           terms == DataMatrixTerms::kValues       ? value
                           : terms == DataMatrixTerms::kMagnitudes ? std::abs(value)
                                                                   : 1.0);
   };
-  auto rotationIndex = [n](std::size_t pose) { return n + 3 * static_cast<Eigen::Index>(pose); };
-  for (const PoseGraphEdge& edge : graph.edges) {
-    const Eigen::Index ti = static_cast<Eigen::Index>(edge.i);
-    const Eigen::Index tj = static_cast<Eigen::Index>(edge.j);
-    const Eigen::Index ri = rotationIndex(edge.i), rj = rotationIndex(edge.j);
-    // kappa ||X a||_F^2 with X a = R_j - R_i R_ij: a = I on R_j's rows, -R_ij on R_i's.
-    for (Eigen::Index a = 0; a < 3; ++a) {
-      add(ri + a, ri + a, edge.kappa);  // R_ij R_ij^T = I
-      add(rj + a, rj + a, edge.kappa);
-      for (Eigen::Index b = 0; b < 3; ++b) {
-        add(ri + a, rj + b, -edge.kappa * edge.R_ij(a, b));
-        add(rj + b, ri + a, -edge.kappa * edge.R_ij(a, b));
-      }
-    }
-    // tau |X b|^2 with X b = t_j - t_i - R_i t_ij: b = 1 at t_j, -1 at t_i, -t_ij on R_i's rows.
-    add(ti, ti, edge.tau);
-    add(tj, tj, edge.tau);
-    add(ti, tj, -edge.tau);
-    add(tj, ti, -edge.tau);
-    for (Eigen::Index a = 0; a < 3; ++a) {
-      const double product = edge.tau * edge.t_ij(a);
-      add(tj, ri + a, -product);
-      add(ri + a, tj, -product);
-      add(ti, ri + a, product);
-      add(ri + a, ti, product);
-      for (Eigen::Index b = a; b < 3; ++b) {  // the same rounding on both sides
-        add(ri + a, ri + b, product * edge.t_ij(b));
-        if (b != a) add(ri + b, ri + a, product * edge.t_ij(b));
-      }
-    }
-  }
+  for (const PoseGraphEdge& edge : graph.edges) addWeightedEdge(edge, n, add);
   Eigen::SparseMatrix<double> M(4 * n, 4 * n);
   M.setFromTriplets(triplets.begin(), triplets.end());  // duplicates summed in order
   return M;

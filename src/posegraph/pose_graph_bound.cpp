@@ -147,22 +147,39 @@ long double provedPoseGraphBound(const PoseGraph& graph, const std::vector<Eigen
 
 long double provedPoseGraphCost(const PoseGraph& graph, const std::vector<Pose>& poses) {
   using Matrix3ld = Eigen::Matrix<long double, 3, 3>;
-  using Vector3ld = Eigen::Matrix<long double, 3, 1>;
-  long double cost = 0.0L;
+  using Matrix34ld = Eigen::Matrix<long double, 3, 4>;
+  using Matrix4ld = Eigen::Matrix<long double, 4, 4>;
+  // D_exact within e = gamma_5 |terms| of the computed D (three products and three sums an
+  // entry); tr(D Omega D^T) computed within gamma_8 tr(|D| |Omega| |D|^T); so an edge's exact
+  // cost is at most its computed one plus that, plus 2 tr(e |Omega| |D|^T) + tr(e |Omega| e^T).
+  // The edges' sum of these non-negative bounds within gamma_edges.
+  const long double entry_gamma = gamma<long double>(5.0L);
+  const long double form_gamma = gamma<long double>(8.0L);
+  long double total = 0.0L;
   for (const PoseGraphEdge& edge : graph.edges) {
     const Matrix3ld R_i = poses[edge.i].R.cast<long double>();
-    const Matrix3ld rotation =
-        poses[edge.j].R.cast<long double>() - R_i * edge.R_ij.cast<long double>();
-    const Vector3ld translation = poses[edge.j].t.cast<long double>() -
-                                  poses[edge.i].t.cast<long double>() -
-                                  R_i * edge.t_ij.cast<long double>();
-    cost += static_cast<long double>(edge.kappa) * rotation.squaredNorm() +
-            static_cast<long double>(edge.tau) * translation.squaredNorm();
+    const Matrix3ld R_ij = edge.R_ij.cast<long double>();
+    const Eigen::Matrix<long double, 3, 1> t_ij = edge.t_ij.cast<long double>();
+    Matrix34ld D, terms;
+    D.leftCols<3>() = poses[edge.j].R.cast<long double>() - R_i * R_ij;
+    D.col(3) =
+        poses[edge.j].t.cast<long double>() - poses[edge.i].t.cast<long double>() - R_i * t_ij;
+    terms.leftCols<3>() =
+        poses[edge.j].R.cast<long double>().cwiseAbs() + R_i.cwiseAbs() * R_ij.cwiseAbs();
+    terms.col(3) = poses[edge.j].t.cast<long double>().cwiseAbs() +
+                   poses[edge.i].t.cast<long double>().cwiseAbs() +
+                   R_i.cwiseAbs() * t_ij.cwiseAbs();
+    const Matrix34ld e = entry_gamma * terms;
+    const Matrix4ld omega = edge.omega().cast<long double>();
+    const Matrix4ld omega_abs = omega.cwiseAbs();
+    const Matrix34ld D_abs = D.cwiseAbs();
+    const long double cost = (D * omega * D.transpose()).trace();
+    total += std::max(cost, 0.0L) + form_gamma * (D_abs * omega_abs * D_abs.transpose()).trace() +
+             2.0L * (e * omega_abs * D_abs.transpose()).trace() +
+             (e * omega_abs * e.transpose()).trace();
   }
-  // Non-negative terms of at most 12 roundings each, summed over the edges.
-  const long double relative =
-      gamma<long double>(static_cast<long double>(graph.edges.size()) + 12.0L);
-  return roundedUp(cost * (1.0L + relative));
+  const long double sum_gamma = gamma<long double>(static_cast<long double>(graph.edges.size()));
+  return roundedUp(total * (1.0L + sum_gamma));
 }
 
 }  // namespace certreg

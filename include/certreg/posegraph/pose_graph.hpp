@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -18,7 +19,9 @@ struct Pose {
 };
 
 /// A measurement of T_i^-1 T_j, i.e. of pose j in the frame of pose i, with the cost
-/// kappa ||R_j - R_i R_ij||_F^2 + tau ||t_j - t_i - R_i t_ij||^2.
+/// kappa ||R_j - R_i R_ij||_F^2 + tau ||t_j - t_i - R_i t_ij||^2, or, when weight_matrix is set,
+/// tr(D Omega D^T) with D = [R_j - R_i R_ij, t_j - t_i - R_i t_ij] (3 x 4): both invariant under
+/// a common rigid motion of the poses.
 struct PoseGraphEdge {
   std::size_t i = 0;
   std::size_t j = 0;
@@ -26,6 +29,12 @@ struct PoseGraphEdge {
   Eigen::Vector3d t_ij = Eigen::Vector3d::Zero();
   double kappa = 1.0;  ///< rotation weight, >= 0
   double tau = 1.0;    ///< translation weight, >= 0
+  /// Omega, symmetric PSD, on the columns of [R | t] (its upper triangle is read); replaces
+  /// kappa and tau (which are Omega = diag(kappa, kappa, kappa, tau)).
+  std::optional<Eigen::Matrix4d> weight_matrix;
+
+  /// Omega: weight_matrix, or diag(kappa, kappa, kappa, tau).
+  Eigen::Matrix4d omega() const;
 };
 
 /// Poses 0 to pose_count - 1 and the edges between them. The cost is invariant under a common
@@ -47,9 +56,10 @@ IsotropicWeights isotropicWeights(const Eigen::Matrix<double, 6, 6>& information
 
 /// Why a pose graph cannot be solved, or "" when it can: no poses, an edge's index out of range
 /// or from a pose to itself, a non-finite value, a measured R_ij that is not a rotation (within
-/// 1e-6), a negative weight, or poses not connected by edges of positive translation weight
-/// (translations not fixed) and of positive rotation weight (rotations not fixed). Edge k's
-/// problem is reported as "edge k: reason".
+/// 1e-6), a negative weight, a weight matrix that is not symmetric PSD (within 1e-12 of its
+/// largest entry), or poses not connected by edges of positive translation weight (Omega_33:
+/// translations not fixed) and of positive rotation weight (Omega's rotation block: rotations
+/// not fixed). Edge k's problem is reported as "edge k: reason".
 std::string poseGraphError(const PoseGraph& graph);
 
 /// The cost of poses (one a pose of the graph), summed over the edges.
