@@ -8,16 +8,10 @@
 
 #include "certreg/posegraph/g2o_file.hpp"
 #include "certreg/posegraph/pose_graph.hpp"
+#include "certreg/tools/synthetic.hpp"
 
 namespace certreg {
 namespace {
-
-Eigen::Matrix3d randomRotation(std::mt19937_64& rng) {
-  std::normal_distribution<double> normal;
-  return Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng))
-      .normalized()
-      .toRotationMatrix();
-}
 
 std::vector<Pose> randomPoses(std::size_t count, std::mt19937_64& rng) {
   std::normal_distribution<double> normal;

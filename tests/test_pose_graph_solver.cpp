@@ -8,19 +8,13 @@
 #include "certreg/posegraph/pairwise_edges.hpp"
 #include "certreg/posegraph/pose_graph_solver.hpp"
 #include "certreg/registration.hpp"
+#include "certreg/tools/synthetic.hpp"
 #include "posegraph/data_matrix.hpp"
 #include "posegraph/staircase.hpp"
 #include "posegraph/translation_elimination.hpp"
 
 namespace certreg {
 namespace {
-
-Eigen::Matrix3d randomRotation(std::mt19937_64& rng) {
-  std::normal_distribution<double> normal;
-  return Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng))
-      .normalized()
-      .toRotationMatrix();
-}
 
 double angleBetween(const Eigen::Matrix3d& A, const Eigen::Matrix3d& B) {
   return Eigen::AngleAxisd(A.transpose() * B).angle();
