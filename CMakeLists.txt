@@ -96,18 +96,25 @@ target_link_libraries(certreg_tools PUBLIC certreg PRIVATE $<BUILD_INTERFACE:cer
 set_target_properties(certreg_tools PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME tools)
 
 # Pose graphs (multi-view registration): the graph, its certified solve, g2o files, and edges
-# from pairwise registrations.
+# from pairwise registrations. Large graphs are factored by CHOLMOD (SuiteSparse) and their
+# staircase escapes by Lanczos (Spectra, header-only, so not a dependency of the installed
+# library); the core does not need either.
+find_package(CHOLMOD REQUIRED)
+find_package(spectra 1.0 REQUIRED)
 add_library(certreg_posegraph
   src/posegraph/pose_graph.cpp
   src/posegraph/g2o_file.cpp
-  src/posegraph/translation_elimination.cpp
+  src/posegraph/dense_rotation_problem.cpp
+  src/posegraph/sparse_rotation_problem.cpp
+  src/posegraph/sparse_cholesky.cpp
   src/posegraph/staircase.cpp
   src/posegraph/pose_graph_bound.cpp
   src/posegraph/pose_graph_solver.cpp
   src/posegraph/pairwise_edges.cpp)
 add_library(certreg::posegraph ALIAS certreg_posegraph)
 target_include_directories(certreg_posegraph PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(certreg_posegraph PUBLIC certreg PRIVATE $<BUILD_INTERFACE:certreg_warnings>)
+target_link_libraries(certreg_posegraph PUBLIC certreg
+  PRIVATE CHOLMOD::CHOLMOD $<BUILD_INTERFACE:Spectra::Spectra> $<BUILD_INTERFACE:certreg_warnings>)
 set_target_properties(certreg_posegraph PROPERTIES POSITION_INDEPENDENT_CODE ON
   EXPORT_NAME posegraph)
 
@@ -178,4 +185,5 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/certregConfigVersio
   COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/certregConfig.cmake
   ${CMAKE_CURRENT_BINARY_DIR}/certregConfigVersion.cmake cmake/FindCliquer.cmake
+  cmake/FindCHOLMOD.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/certreg)

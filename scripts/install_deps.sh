@@ -5,7 +5,8 @@
 # with --benchmarks, Google Benchmark and the SDPA peer (docs/benchmarks.md).
 set -euo pipefail
 packages=(build-essential cmake ninja-build libeigen3-dev libgtest-dev libcli11-dev
-          nlohmann-json3-dev libpcl-dev libcliquer-dev python3-dev python3-venv)
+          nlohmann-json3-dev libpcl-dev libcliquer-dev libsuitesparse-dev libspectra-dev
+          python3-dev python3-venv)
 for option in "$@"; do
   case "$option" in
     --hardening) packages+=(clang libclang-rt-14-dev clang-tidy clang-format) ;;

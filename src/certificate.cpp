@@ -13,8 +13,10 @@ namespace {
 
 using Vector13ld = Eigen::Matrix<long double, 13, 1>;
 using rounding::gamma;
+using rounding::lowerToDouble;
 using rounding::roundedUp;
 using rounding::unitRoundoff;
+using rounding::upperToDouble;
 
 // Index in tau~ = [vec(R); t; 1] of entry i of r~ = [vec(R); 1].
 constexpr int tauIndex(int i) { return i < 9 ? i : 12; }
@@ -34,23 +36,6 @@ constexpr long double kTranslationShare = 8.0L;
 // The permutations of {0, 1, 2}: the vertices of the doubly stochastic 3 x 3 matrices.
 constexpr std::array<std::array<int, 3>, 6> kPermutations = {
     {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}}};
-
-// `value` rounded to a double toward minus (lowerToDouble) or plus infinity (upperToDouble).
-long double lowerToDouble(long double value) {
-  double rounded = static_cast<double>(value);
-  if (static_cast<long double>(rounded) > value) {
-    rounded = std::nextafter(rounded, -std::numeric_limits<double>::infinity());
-  }
-  return rounded;
-}
-
-long double upperToDouble(long double value) {
-  double rounded = static_cast<double>(value);
-  if (static_cast<long double>(rounded) < value) {
-    rounded = std::nextafter(rounded, std::numeric_limits<double>::infinity());
-  }
-  return rounded;
-}
 
 // Cholesky's backward error in long double on 13 x 13 matrices, relative to d_j d_k with
 // d_j^2 = G_jj (Demmel 1989, Higham Thm. 10.3): theta = gamma_14 / (1 - gamma_14).

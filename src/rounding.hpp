@@ -3,6 +3,7 @@
 // Floating-point rounding constants for the certificate's error bounds (docs/certificate.md), in
 // the notation of Higham, "Accuracy and Stability of Numerical Algorithms" (2nd ed., sec. 3.1).
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 
@@ -26,6 +27,24 @@ constexpr long double gamma(long double n) {
 /// the rounding of its own computation.
 inline long double roundedUp(long double bound) {
   return bound * (1.0L + 64.0L * unitRoundoff<long double>());
+}
+
+/// `value` rounded to a double toward minus infinity.
+inline long double lowerToDouble(long double value) {
+  double rounded = static_cast<double>(value);
+  if (static_cast<long double>(rounded) > value) {
+    rounded = std::nextafter(rounded, -std::numeric_limits<double>::infinity());
+  }
+  return rounded;
+}
+
+/// `value` rounded to a double toward plus infinity.
+inline double upperToDouble(long double value) {
+  double rounded = static_cast<double>(value);
+  if (static_cast<long double>(rounded) < value) {
+    rounded = std::nextafter(rounded, std::numeric_limits<double>::infinity());
+  }
+  return rounded;
 }
 
 /// Roundings a term's contribution to M carries, relative to its magnitudes h_j h_k (centring,

@@ -10,8 +10,8 @@
 #include "certreg/registration.hpp"
 #include "certreg/tools/synthetic.hpp"
 #include "posegraph/data_matrix.hpp"
+#include "posegraph/rotation_problem.hpp"
 #include "posegraph/staircase.hpp"
-#include "posegraph/translation_elimination.hpp"
 
 namespace certreg {
 namespace {
@@ -90,33 +90,70 @@ TEST(PoseGraphSolver, NoisyGraphsAreCertifiedBelowTheTruthsCost) {
   }
 }
 
-TEST(PoseGraphSolver, StaircaseClimbsFromRankThreeToTheSameOptimum) {
+double costAt(const RotationProblem& problem, const Eigen::MatrixXd& Y) {
+  return (problem.times(Y).array() * Y.array()).sum();
+}
+
+class StaircaseClimb : public ::testing::TestWithParam<bool> {};
+
+TEST_P(StaircaseClimb, FromRankThreeToTheSameOptimum) {
   // From random rotations at rank 3 (O(3)^n) on very noisy loops the trust region can stop at
-  // a saddle; the staircase then climbs, and every start ends at the same certified optimum.
+  // a saddle; the staircase then climbs (the escape from the dense eigenvectors, or Lanczos on
+  // the sparse form), and every start ends at the same certified optimum.
+  const bool sparse = GetParam();
   int climbed = 0;
   for (std::uint64_t seed = 20; seed < 30; ++seed) {
     const Problem problem = loopProblem(10, 0.6, seed);
-    const RotationForm form =
-        eliminateTranslations(dataMatrixTerms(problem.graph, DataMatrixTerms::kValues), 10);
-    ASSERT_TRUE(form.valid);
+    const Eigen::SparseMatrix<double> M = poseGraphDataMatrix(problem.graph);
+    const std::unique_ptr<RotationProblem> rotations =
+        sparse ? sparseRotationProblem(problem.graph, M) : denseRotationProblem(M, 10);
+    ASSERT_TRUE(rotations);
     StaircaseSettings settings;
-    settings.gradient_tolerance = 1e-10 * form.Q.norm();
-    settings.eigenvalue_tolerance = 1e-9 * form.Q.norm();
+    settings.gradient_tolerance = 1e-10 * rotations->scale();
+    settings.eigenvalue_tolerance = 1e-9 * rotations->scale();
     settings.max_rank = 12;
     const StaircaseSolution reference =
-        riemannianStaircase(form.Q, chordalRotations(form.Q), settings);
+        riemannianStaircase(*rotations, chordalRotations(*rotations), settings);
     std::mt19937_64 rng(seed);
     Eigen::MatrixXd start(3, 30);
     for (int i = 0; i < 10; ++i) start.middleCols<3>(3 * i) = randomRotation(rng);
     settings.initial_rank = 3;
-    const StaircaseSolution climb = riemannianStaircase(form.Q, start, settings);
+    const StaircaseSolution climb = riemannianStaircase(*rotations, start, settings);
     ASSERT_TRUE(reference.converged) << seed;
     ASSERT_TRUE(climb.converged) << seed;
-    const double optimum = (reference.Y * form.Q * reference.Y.transpose()).trace();
-    EXPECT_NEAR((climb.Y * form.Q * climb.Y.transpose()).trace(), optimum, 1e-8 * optimum) << seed;
+    const double optimum = costAt(*rotations, reference.Y);
+    EXPECT_NEAR(costAt(*rotations, climb.Y), optimum, 1e-8 * optimum) << seed;
     climbed += climb.rank > 3;
   }
   EXPECT_GT(climbed, 0);  // the escape was exercised
+}
+
+INSTANTIATE_TEST_SUITE_P(DenseAndSparse, StaircaseClimb, ::testing::Bool(),
+                         [](const ::testing::TestParamInfo<bool>& param_info) {
+                           return param_info.param ? "Sparse" : "Dense";
+                         });
+
+TEST(PoseGraphSolver, DenseAndSparsePathsAgree) {
+  // The sparse path (CHOLMOD, Lanczos, the a posteriori factor bound) against the dense one
+  // (Q formed, Eigen) on the same graphs: the same optimum, both certified.
+  for (std::uint64_t seed = 40; seed < 44; ++seed) {
+    const Problem problem = loopProblem(60, 0.05 * static_cast<double>(seed - 39), seed);
+    PoseGraphSettings dense, sparse;
+    dense.dense_max_poses = 60;
+    sparse.dense_max_poses = 0;
+    const PoseGraphResult a = solvePoseGraph(problem.graph, dense);
+    const PoseGraphResult b = solvePoseGraph(problem.graph, sparse);
+    ASSERT_TRUE(a.certified()) << seed << ": " << a.reason;
+    ASSERT_TRUE(b.certified()) << seed << ": " << b.reason;
+    EXPECT_NEAR(a.cost, b.cost, 1e-9 * a.cost) << seed;
+    EXPECT_LE(b.lower_bound, a.cost) << seed;
+    EXPECT_LE(a.lower_bound, b.cost) << seed;
+    EXPECT_LE(b.relative_gap, 1e-6) << seed;
+    for (std::size_t k = 0; k < 60; ++k) {
+      EXPECT_LT(angleBetween(a.poses[k].R, b.poses[k].R), 1e-6) << seed << " pose " << k;
+      EXPECT_LT((a.poses[k].t - b.poses[k].t).norm(), 1e-6) << seed << " pose " << k;
+    }
+  }
 }
 
 TEST(PoseGraphSolver, RejectsGraphsItCannotSolve) {
@@ -125,30 +162,34 @@ TEST(PoseGraphSolver, RejectsGraphsItCannotSolve) {
   PoseGraphResult result = solvePoseGraph(problem.graph);
   EXPECT_EQ(result.status, PoseGraphStatus::kInvalidInput);
   EXPECT_EQ(result.reason, "edge 0: negative weight");
-  PoseGraphSettings settings;
-  settings.max_poses = 5;
-  result = solvePoseGraph(loopProblem(6, 0.01, 9).graph, settings);
+  problem.graph.edges[0].kappa = 1.0;
+  problem.graph.edges[0].j = 6;
+  result = solvePoseGraph(problem.graph);
   EXPECT_EQ(result.status, PoseGraphStatus::kInvalidInput);
-  EXPECT_EQ(result.reason, "6 poses: the dense solver takes at most 5");
+  EXPECT_EQ(result.reason, "edge 0: pose index out of range (6 poses)");
 }
 
-TEST(PoseGraphSolver, CertifiesTheSmallBenchmarkGraphs) {
+TEST(PoseGraphSolver, CertifiesTheBenchmarkGraphsAtSESyncsOptimum) {
   const std::filesystem::path folder = std::filesystem::path(CERTREG_SHARED_DATA_DIR) / "posegraph";
   if (!std::filesystem::is_directory(folder)) {
     GTEST_SKIP() << "no pose graphs at " << folder << " (the shared data folder is absent)";
   }
-  // Golden values: SE-Sync's optimal poses (its C++ release, default options) evaluated in
-  // this objective (quaternions normalised), which it meets to its own tolerance.
+  // Golden values: SE-Sync's optimal poses (its C++ release; default options for the two
+  // grids, gradient tolerances 1e-9 and 1e-11 and the others tightened for the two large
+  // graphs, whose defaults stop 1e-6 above the optimum) evaluated in this objective
+  // (quaternions normalised). The two large graphs take the sparse path.
   const std::pair<const char*, double> graphs[] = {{"tinyGrid3D.g2o", 18.5193664617138},
-                                                   {"smallGrid3D.g2o", 1025.39805563314}};
+                                                   {"smallGrid3D.g2o", 1025.39805563314},
+                                                   {"sphere2500.g2o", 1687.00581428378},
+                                                   {"parking-garage.g2o", 1.26252442782935}};
   for (const auto& [name, se_sync_cost] : graphs) {
     const G2oFile file = readG2oFile((folder / name).string());
     ASSERT_TRUE(file.ok()) << describeError(name, file);
     const PoseGraphResult result = solvePoseGraph(file.graph);
     ASSERT_EQ(result.status, PoseGraphStatus::kCertified) << name << ": " << result.reason;
-    EXPECT_LE(result.cost, se_sync_cost) << name;
     EXPECT_NEAR(result.cost, se_sync_cost, 1e-8 * se_sync_cost) << name;
-    EXPECT_LE(result.lower_bound, result.cost) << name;
+    EXPECT_LE(result.lower_bound, se_sync_cost) << name;
+    EXPECT_LE(result.relative_gap, 1e-6) << name;
     EXPECT_LE(result.cost, poseGraphCost(file.graph, file.initial_poses)) << name;
   }
 }

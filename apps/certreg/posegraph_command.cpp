@@ -54,10 +54,7 @@ nlohmann::json resultJson(const std::string& path, const PoseGraph& graph,
   // Each edge's share of the cost, to find the measurements the optimum disagrees with.
   nlohmann::json edges = nlohmann::json::array();
   for (const PoseGraphEdge& edge : graph.edges) {
-    PoseGraph single;
-    single.pose_count = graph.pose_count;
-    single.edges = {edge};
-    edges.push_back({{"i", edge.i}, {"j", edge.j}, {"cost", poseGraphCost(single, result.poses)}});
+    edges.push_back({{"i", edge.i}, {"j", edge.j}, {"cost", edgeCost(edge, result.poses)}});
   }
   out["edges"] = std::move(edges);
   return out;

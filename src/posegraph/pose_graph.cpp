@@ -61,8 +61,8 @@ void addWeightedEdge(const PoseGraphEdge& edge, Eigen::Index n, Add& add) {
   const Eigen::Matrix4d omega = edge.omega();
   for (std::size_t u = 0; u < entries.size(); ++u) {
     for (std::size_t v = u; v < entries.size(); ++v) {
-      const double value =
-          entries[u].value * omega(entries[u].column, entries[v].column) * entries[v].value;
+      const long double value = static_cast<long double>(entries[u].value) *
+                                omega(entries[u].column, entries[v].column) * entries[v].value;
       add(entries[u].row, entries[v].row, value);
       if (u != v) add(entries[v].row, entries[u].row, value);
     }
@@ -147,37 +147,50 @@ std::string poseGraphError(const PoseGraph& graph) {
   return "";
 }
 
+double edgeCost(const PoseGraphEdge& edge, const std::vector<Pose>& poses) {
+  const Pose& from = poses[edge.i];
+  const Pose& to = poses[edge.j];
+  Eigen::Matrix<double, 3, 4> D;
+  D.leftCols<3>() = to.R - from.R * edge.R_ij;
+  D.col(3) = to.t - from.t - from.R * edge.t_ij;
+  return (D * edge.omega() * D.transpose()).trace();
+}
+
 double poseGraphCost(const PoseGraph& graph, const std::vector<Pose>& poses) {
   double cost = 0.0;
-  for (const PoseGraphEdge& edge : graph.edges) {
-    const Pose& from = poses[edge.i];
-    const Pose& to = poses[edge.j];
-    Eigen::Matrix<double, 3, 4> D;
-    D.leftCols<3>() = to.R - from.R * edge.R_ij;
-    D.col(3) = to.t - from.t - from.R * edge.t_ij;
-    cost += (D * edge.omega() * D.transpose()).trace();
-  }
+  for (const PoseGraphEdge& edge : graph.edges) cost += edgeCost(edge, poses);
   return cost;
 }
 
-Eigen::SparseMatrix<double> dataMatrixTerms(const PoseGraph& graph, DataMatrixTerms terms) {
+DataMatrixTerms dataMatrixTerms(const PoseGraph& graph) {
   const Eigen::Index n = static_cast<Eigen::Index>(graph.pose_count);
-  std::vector<Eigen::Triplet<double>> triplets;
+  std::vector<Eigen::Triplet<long double>> triplets;
   triplets.reserve(graph.edges.size() * 17 * 17);
-  auto add = [&](Eigen::Index row, Eigen::Index col, double value) {
-    triplets.emplace_back(row, col,
-                          terms == DataMatrixTerms::kValues       ? value
-                          : terms == DataMatrixTerms::kMagnitudes ? std::abs(value)
-                                                                  : 1.0);
+  auto add = [&](Eigen::Index row, Eigen::Index col, long double value) {
+    triplets.emplace_back(row, col, value);
   };
   for (const PoseGraphEdge& edge : graph.edges) addWeightedEdge(edge, n, add);
-  Eigen::SparseMatrix<double> M(4 * n, 4 * n);
-  M.setFromTriplets(triplets.begin(), triplets.end());  // duplicates summed in order
-  return M;
+  DataMatrixTerms terms;
+  terms.precise.resize(4 * n, 4 * n);
+  terms.precise.setFromTriplets(triplets.begin(), triplets.end());  // duplicates summed in order
+  auto assemble = [&](Eigen::SparseMatrix<double>& matrix, auto term) {
+    std::vector<Eigen::Triplet<double>> entries;
+    entries.reserve(triplets.size());
+    for (const Eigen::Triplet<long double>& triplet : triplets) {
+      entries.emplace_back(triplet.row(), triplet.col(), term(triplet.value()));
+    }
+    matrix.resize(4 * n, 4 * n);
+    matrix.setFromTriplets(entries.begin(), entries.end());
+  };
+  assemble(terms.values, [](long double value) { return static_cast<double>(value); });
+  assemble(terms.magnitudes,
+           [](long double value) { return static_cast<double>(std::abs(value)); });
+  assemble(terms.counts, [](long double) { return 1.0; });
+  return terms;
 }
 
 Eigen::SparseMatrix<double> poseGraphDataMatrix(const PoseGraph& graph) {
-  return dataMatrixTerms(graph, DataMatrixTerms::kValues);
+  return dataMatrixTerms(graph).values;
 }
 
 }  // namespace certreg

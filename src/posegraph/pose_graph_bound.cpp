@@ -1,148 +1,220 @@
 #include "pose_graph_bound.hpp"
 
-#include <Eigen/Cholesky>
+#include <Eigen/OrderingMethods>
+#include <Eigen/SparseCholesky>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 
-#include "data_matrix.hpp"
 #include "rounding.hpp"
+#include "sparse_cholesky.hpp"
 
 namespace certreg {
 
 namespace {
 
 using rounding::gamma;
+using rounding::lowerToDouble;
 using rounding::roundedUp;
 using rounding::unitRoundoff;
-using MatrixXld = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+using Sparse = Eigen::SparseMatrix<double>;
+using SparseLd = Eigen::SparseMatrix<long double>;
+using LongDoubleCholesky =
+    Eigen::SimplicialLLT<SparseLd, Eigen::Lower, Eigen::NaturalOrdering<int>>;
 using VectorXld = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
 
 constexpr long double kFirstMargin = 0.125L;
 constexpr long double kMarginGrowth = 8.0L;
-constexpr int kProofTries = 4;
+constexpr int kProofTries = 6;
+// Gershgorin's weight of the translations' rows against the rotations' (choleskyErrorRowSums):
+// moves the factorisation's error bound from the translations' rows, where the Schur complement
+// amplifies it, to the rotations'. Measured on the g2o benchmarks: 16 certifies parking-garage
+// within 6.8e-7, 1 leaves 3.0e-6.
+constexpr long double kTranslationWeight = 16.0L;
 
-long double lowerToDouble(long double value) {
-  double rounded = static_cast<double>(value);
-  if (static_cast<long double>(rounded) > value) {
-    rounded = std::nextafter(rounded, -std::numeric_limits<double>::infinity());
+// K = M - diag(0, Lambda) in long double over the unknowns but pose 0's translation (M's index
+// 0), and shift_j >= sum_k |K_exact - K|_jk: K_exact - K >= -diag(shift) (Gershgorin), the
+// entries' distances bounded by gamma_(count + 2) of the magnitudes for M's rounding
+// (data_matrix.hpp) and u (|M| + |Lambda|) for the subtraction of Lambda.
+struct ShiftedData {
+  SparseLd K;
+  VectorXld shift;
+  long double trace = 0.0L;  // tr(Lambda)
+  long double trace_magnitude = 0.0L;
+  bool valid = false;
+};
+
+ShiftedData shiftedData(const DataMatrixTerms& M, const std::vector<Eigen::Matrix3d>& Lambda,
+                        Eigen::Index n) {
+  ShiftedData data;
+  const Eigen::Index N = 4 * n - 1;
+  const long double u = unitRoundoff<long double>();
+  data.K = M.precise.block(1, 1, N, N);
+  const Sparse magnitudes = M.magnitudes.block(1, 1, N, N);
+  const Sparse counts = M.counts.block(1, 1, N, N);
+  data.shift = VectorXld::Zero(N);
+  for (Eigen::Index col = 0; col < N; ++col) {
+    Sparse::InnerIterator count(counts, col);
+    for (Sparse::InnerIterator it(magnitudes, col); it; ++it, ++count) {
+      // The magnitudes' own rounding to double, within u_double.
+      data.shift(it.row()) +=
+          gamma<long double>(count.value() + 2.0L) * it.value() * (1.0L + unitRoundoff<double>());
+    }
   }
-  return rounded;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Matrix3d& block = Lambda[static_cast<std::size_t>(i)];
+    if (!block.allFinite()) return data;
+    const Eigen::Index first = n - 1 + 3 * i;
+    for (Eigen::Index a = 0; a < 3; ++a) {
+      for (Eigen::Index b = 0; b < 3; ++b) {
+        long double& entry = data.K.coeffRef(first + a, first + b);
+        data.shift(first + a) += u * (std::abs(entry) + std::abs(block(a, b)));
+        entry -= block(a, b);
+      }
+      data.trace += block(a, a);
+      data.trace_magnitude += std::abs(block(a, a));
+    }
+  }
+  for (Eigen::Index j = 0; j < N; ++j) data.shift(j) = roundedUp(data.shift(j));
+  for (Eigen::Index col = 0; col < N; ++col) {
+    for (SparseLd::InnerIterator it(data.K, col); it; ++it) {
+      if (!std::isfinite(it.value())) return data;
+    }
+  }
+  data.valid = true;
+  return data;
 }
 
-// `value` rounded to a double toward plus infinity.
-double upToDouble(long double value) {
-  double rounded = static_cast<double>(value);
-  if (static_cast<long double>(rounded) < value) {
-    rounded = std::nextafter(rounded, std::numeric_limits<double>::infinity());
-  }
-  return rounded;
-}
-
-// Whether G - diag(shift) is PSD: Cholesky in double on it less its own allowance runs to
-// completion. If Cholesky completes on G', L L^T = G' + E with |E_jk| <= theta d_j d_k,
-// d_j^2 = G'_jj, theta = gamma_(N+1) / (1 - gamma_(N+1)) (Demmel 1989, Higham Thm. 10.3; for
-// any order of the sums, so for Eigen's blocked factorisation), and theta d d^T <=
-// theta (sum_k d_k) diag(d) in the PSD order; the diagonal's subtraction adds u |G_jj|.
-bool provedPositiveSemidefinite(Eigen::MatrixXd G, const VectorXld& shift) {
-  const Eigen::Index N = G.rows();
-  const long double g = gamma<double>(static_cast<long double>(N + 1));
-  const long double theta = g / (1.0L - g);
+// cost(R, t) >= tr(Lambda) - sigma sum_j |X col j|^2 over the rotations' 3n columns, each a
+// column of a rotation, of norm 1, once K + diag(0, sigma I) is proved PSD; the sums' roundings
+// within gamma_(3n + 2) of their magnitudes.
+long double boundOf(const ShiftedData& data, Eigen::Index n, long double sigma) {
   const long double u = unitRoundoff<double>();
-  VectorXld diagonal_root(N);
-  for (Eigen::Index j = 0; j < N; ++j) {
-    diagonal_root(j) = std::sqrt(std::max(static_cast<long double>(G(j, j)), 0.0L));
+  const long double total_shift = 3.0L * static_cast<long double>(n) * sigma;
+  const long double rounding =
+      roundedUp(gamma<long double>(3.0L * static_cast<long double>(n) + 2.0L) *
+                (data.trace_magnitude + total_shift));
+  const long double bound = data.trace - roundedUp(total_shift) - rounding;
+  return lowerToDouble(bound - 2.0L * u * std::abs(bound));
+}
+
+// gamma_(c + 1) (|L| |L|^T w)_j / w_j in long double's rounding (the factor may be double's,
+// then an estimate for a long double factor of the same matrix), c the longest row of L, j in
+// the unpermuted rows (row_of(j) its row in L): with P G P^T = L L^T - E, |E| <= gamma_(c + 1)
+// |L| |L|^T (Demmel 1989, Higham Thm. 10.3: each entry an inner product of at most c terms), so
+// E <= diag of these weighted row sums (Gershgorin's, with weights w > 0).
+template <typename Scalar>
+VectorXld choleskyErrorRowSums(const Eigen::SparseMatrix<Scalar>& L, const Eigen::VectorXi& row_of,
+                               const VectorXld& weights) {
+  const Eigen::Index N = L.rows();
+  VectorXld row_weights(N);
+  for (Eigen::Index j = 0; j < N; ++j) row_weights(row_of(j)) = weights(j);
+  Eigen::VectorXi row_counts = Eigen::VectorXi::Zero(N);
+  VectorXld column_sums = VectorXld::Zero(N);
+  for (Eigen::Index col = 0; col < N; ++col) {
+    for (typename Eigen::SparseMatrix<Scalar>::InnerIterator it(L, col); it; ++it) {
+      ++row_counts(it.row());
+      column_sums(col) += std::abs(static_cast<long double>(it.value())) * row_weights(it.row());
+    }
   }
-  const long double root_sum = diagonal_root.sum();
-  for (Eigen::Index j = 0; j < N; ++j) {
-    G(j, j) -= upToDouble(roundedUp(shift(j) + theta * root_sum * diagonal_root(j) +
-                                    u * std::abs(static_cast<long double>(G(j, j)))));
+  VectorXld rows = VectorXld::Zero(N);
+  for (Eigen::Index col = 0; col < N; ++col) {
+    for (typename Eigen::SparseMatrix<Scalar>::InnerIterator it(L, col); it; ++it) {
+      rows(it.row()) += std::abs(static_cast<long double>(it.value())) * column_sums(col);
+    }
   }
-  const Eigen::LLT<Eigen::MatrixXd> llt(G);
-  if (llt.info() != Eigen::Success) return false;
-  const Eigen::VectorXd pivots = llt.matrixLLT().diagonal();
-  return pivots.allFinite() && (pivots.array() > 0.0).all();
+  const long double g = gamma<long double>(static_cast<long double>(row_counts.maxCoeff()) + 1);
+  // Each sum has at most N terms, each term at most two roundings, and the division one.
+  const long double growth = 1.0L + gamma<long double>(static_cast<long double>(N) + 3);
+  VectorXld bound(N);
+  for (Eigen::Index j = 0; j < N; ++j) {
+    bound(j) = roundedUp(g * rows(row_of(j)) * growth / weights(j));
+  }
+  return bound;
+}
+
+// G = K + diag(0, sigma I) - diag(a), a_j = shift_j + c_j + the roundings, in long double.
+SparseLd shiftedMatrix(const ShiftedData& data, Eigen::Index n, long double sigma,
+                       const VectorXld& cholesky_allowance) {
+  const long double u = unitRoundoff<long double>();
+  SparseLd G = data.K;
+  for (Eigen::Index j = 0; j < G.rows(); ++j) {
+    long double& diagonal = G.coeffRef(j, j);
+    if (j >= n - 1) diagonal += sigma;
+    // G_jj's own rounding and that of subtracting a_j, within u |G_jj| + u |G_jj - a_j|.
+    diagonal -= roundedUp((data.shift(j) + cholesky_allowance(j) + 2.0L * u * std::abs(diagonal)) *
+                          (1.0L + 4.0L * u));
+  }
+  return G;
+}
+
+// G factored in long double (the factorisation's error on the translations' rows is amplified
+// by the Schur complement, by about the squared distances of the poses from pose 0: double's
+// is too coarse for a tight bound), in CHOLMOD's fill-reducing order; proved once the factor's
+// own error bound is within the allowance c. c starts from the bound of CHOLMOD's double factor
+// of the same matrix scaled to long double, and each try that falls short allows twice what
+// its factor needed.
+long double provedBound(const ShiftedData& data, Eigen::Index n, long double shift_estimate) {
+  const Eigen::Index N = data.K.rows();
+  const long double u = unitRoundoff<long double>();
+  VectorXld weights = VectorXld::Ones(N);
+  weights.head(n - 1).setConstant(kTranslationWeight);
+  VectorXld cholesky_allowance = VectorXld::Zero(N);
+  auto sigmaFor = [&](long double margin) {
+    long double largest_needed = 0.0L;
+    for (Eigen::Index j = n - 1; j < N; ++j) {
+      largest_needed =
+          std::max(largest_needed, data.shift(j) + cholesky_allowance(j) +
+                                       4.0L * u * (std::abs(data.K.coeff(j, j)) + shift_estimate));
+    }
+    return roundedUp((1.0L + margin) * (shift_estimate + largest_needed)) +
+           std::numeric_limits<long double>::min();
+  };
+  long double margin = kFirstMargin;
+  SparseCholesky ordering;
+  const bool double_factored = ordering.factorize(
+      shiftedMatrix(data, n, sigmaFor(margin), cholesky_allowance).cast<double>());
+  const Eigen::VectorXi permutation = ordering.permutation();  // row k of L: G's row permutation(k)
+  if (permutation.size() != N) return -std::numeric_limits<long double>::infinity();
+  Eigen::VectorXi row_of(N);
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order(N);
+  for (Eigen::Index k = 0; k < N; ++k) row_of(permutation(k)) = static_cast<int>(k);
+  order.indices() = row_of;
+  if (double_factored) {
+    cholesky_allowance = 2.0L * choleskyErrorRowSums(ordering.factor().L, row_of, weights);
+  }
+  LongDoubleCholesky cholesky;
+  for (int attempt = 0; attempt < kProofTries; ++attempt) {
+    const long double sigma = sigmaFor(margin);
+    const SparseLd G = shiftedMatrix(data, n, sigma, cholesky_allowance);
+    SparseLd permuted(N, N);
+    permuted.selfadjointView<Eigen::Lower>() = G.selfadjointView<Eigen::Lower>().twistedBy(order);
+    if (attempt == 0) cholesky.analyzePattern(permuted);
+    cholesky.factorize(permuted);
+    if (cholesky.info() != Eigen::Success) {
+      margin *= kMarginGrowth;
+      continue;
+    }
+    const VectorXld needed = choleskyErrorRowSums(SparseLd(cholesky.matrixL()), row_of, weights);
+    if ((needed.array() <= cholesky_allowance.array()).all()) return boundOf(data, n, sigma);
+    cholesky_allowance = cholesky_allowance.cwiseMax(2.0L * needed);
+  }
+  return -std::numeric_limits<long double>::infinity();
 }
 
 }  // namespace
 
-long double provedPoseGraphBound(const PoseGraph& graph, const std::vector<Eigen::Matrix3d>& Lambda,
+long double provedPoseGraphBound(const DataMatrixTerms& M,
+                                 const std::vector<Eigen::Matrix3d>& Lambda,
                                  long double shift_estimate) {
   const long double minus_infinity = -std::numeric_limits<long double>::infinity();
-  const Eigen::Index n = static_cast<Eigen::Index>(graph.pose_count);
+  const Eigen::Index n = M.values.rows() / 4;
   if (static_cast<Eigen::Index>(Lambda.size()) != n || !(shift_estimate >= 0.0L)) {
     return minus_infinity;
   }
-  const Eigen::MatrixXd M(dataMatrixTerms(graph, DataMatrixTerms::kValues));
-  const Eigen::MatrixXd magnitudes(dataMatrixTerms(graph, DataMatrixTerms::kMagnitudes));
-  const Eigen::MatrixXd counts(dataMatrixTerms(graph, DataMatrixTerms::kCounts));
-  // K over the unknowns but pose 0's translation (M's index 0), and F, the bound on each
-  // entry's distance from the exact one: gamma_(count + 1) of the magnitudes for M's rounding
-  // (data_matrix.hpp), u' (|M| + |Lambda|) for the subtraction of Lambda.
-  const Eigen::Index N = 4 * n - 1;
-  Eigen::MatrixXd K(N, N);
-  MatrixXld F(N, N);
-  for (Eigen::Index col = 0; col < N; ++col) {
-    for (Eigen::Index row = 0; row < N; ++row) {
-      K(row, col) = M(row + 1, col + 1);
-      F(row, col) = gamma<double>(counts(row + 1, col + 1) + 1.0) * magnitudes(row + 1, col + 1);
-    }
-  }
-  const long double u = unitRoundoff<double>();
-  long double trace = 0.0L, trace_magnitude = 0.0L;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const Eigen::Matrix3d& block = Lambda[static_cast<std::size_t>(i)];
-    if (!block.allFinite()) return minus_infinity;
-    const Eigen::Index first = n - 1 + 3 * i;
-    for (Eigen::Index a = 0; a < 3; ++a) {
-      for (Eigen::Index b = 0; b < 3; ++b) {
-        K(first + a, first + b) -= block(a, b);
-        F(first + a, first + b) +=
-            u * (std::abs(M(first + a + 1, first + b + 1)) + std::abs(block(a, b)));
-      }
-      trace += block(a, a);
-      trace_magnitude += std::abs(block(a, a));
-    }
-  }
-  if (!K.allFinite()) return minus_infinity;
-  // A symmetric error bounded by F entry by entry is >= -diag(row sums of F) (Gershgorin).
-  VectorXld shift(N);
-  for (Eigen::Index j = 0; j < N; ++j) shift(j) = roundedUp(F.row(j).sum());
-  // sigma: the estimate and, a margin on, what the proof subtracts on the rotations' diagonal.
-  const long double g = gamma<double>(static_cast<long double>(N + 1));
-  long double root_sum = 0.0L, largest_needed = 0.0L;
-  for (Eigen::Index j = 0; j < N; ++j) {
-    root_sum += std::sqrt(std::max(static_cast<long double>(K(j, j)), 0.0L));
-  }
-  for (Eigen::Index j = n - 1; j < N; ++j) {
-    const long double diagonal = K(j, j);
-    const long double root = std::sqrt(std::max(diagonal + shift_estimate, 0.0L));
-    largest_needed =
-        std::max(largest_needed, shift(j) + 2.0L * g * root_sum * root + u * std::abs(diagonal));
-  }
-  long double margin = kFirstMargin;
-  for (int attempt = 0; attempt < kProofTries; ++attempt, margin *= kMarginGrowth) {
-    const long double sigma = roundedUp((1.0L + margin) * (shift_estimate + largest_needed) +
-                                        std::numeric_limits<long double>::min());
-    const double sigma_up = upToDouble(sigma);
-    Eigen::MatrixXd G = K;
-    VectorXld allowance = shift;
-    for (Eigen::Index j = n - 1; j < N; ++j) {
-      // The addition's rounding.
-      allowance(j) += roundedUp(u * (std::abs(static_cast<long double>(G(j, j))) + sigma_up));
-      G(j, j) += sigma_up;
-    }
-    if (!provedPositiveSemidefinite(G, allowance)) continue;
-    // cost(R, t) >= tr(Lambda) - sigma sum_j |X col j|^2 over the rotations' 3n columns, each
-    // a column of a rotation, of norm 1; the sums' roundings within gamma_(3n + 2) of their
-    // magnitudes.
-    const long double total_shift = 3.0L * static_cast<long double>(n) * sigma_up;
-    const long double rounding =
-        roundedUp(gamma<long double>(3.0L * static_cast<long double>(n) + 2.0L) *
-                  (trace_magnitude + total_shift));
-    const long double bound = trace - roundedUp(total_shift) - rounding;
-    return lowerToDouble(bound - 2.0L * u * std::abs(bound));
-  }
-  return minus_infinity;
+  const ShiftedData data = shiftedData(M, Lambda, n);
+  if (!data.valid) return minus_infinity;
+  return provedBound(data, n, shift_estimate);
 }
 
 long double provedPoseGraphCost(const PoseGraph& graph, const std::vector<Pose>& poses) {

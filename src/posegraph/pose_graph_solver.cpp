@@ -1,15 +1,23 @@
 #include "certreg/posegraph/pose_graph_solver.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <chrono>
 #include <cmath>
+#include <limits>
+#include <memory>
 
 #include "data_matrix.hpp"
 #include "pose_graph_bound.hpp"
+#include "rotation_problem.hpp"
 #include "staircase.hpp"
-#include "translation_elimination.hpp"
 
 namespace certreg {
+
+namespace {
+
+// The cost's resolution relative to the form's scale (staircase.hpp).
+constexpr double kCostResolution = 1e3 * std::numeric_limits<double>::epsilon();
+
+}  // namespace
 
 const char* toString(PoseGraphStatus status) {
   switch (status) {
@@ -36,42 +44,43 @@ PoseGraphResult solvePoseGraph(const PoseGraph& graph, const PoseGraphSettings& 
   if (std::string error = poseGraphError(graph); !error.empty()) {
     return finish(PoseGraphStatus::kInvalidInput, std::move(error));
   }
-  if (graph.pose_count > settings.max_poses) {
-    return finish(PoseGraphStatus::kInvalidInput, std::to_string(graph.pose_count) +
-                                                      " poses: the dense solver takes at most " +
-                                                      std::to_string(settings.max_poses));
-  }
   const Eigen::Index n = static_cast<Eigen::Index>(graph.pose_count);
   if (n == 1) {  // nothing to solve: the pose at the identity, at no cost
     result.poses.assign(1, Pose());
     return finish(PoseGraphStatus::kCertified, "");
   }
-  const RotationForm form =
-      eliminateTranslations(dataMatrixTerms(graph, DataMatrixTerms::kValues), n);
-  if (!form.valid) {
+  const DataMatrixTerms terms = dataMatrixTerms(graph);
+  const bool sparse = graph.pose_count > settings.dense_max_poses;
+  const std::unique_ptr<RotationProblem> problem =
+      sparse ? sparseRotationProblem(graph, terms.values) : denseRotationProblem(terms.values, n);
+  if (!problem) {
     return finish(PoseGraphStatus::kInvalidInput, "translations not determined by the edges");
   }
-  const double scale = form.Q.norm();
+  const double scale = problem->scale();
   StaircaseSettings staircase;
   staircase.initial_rank = settings.initial_rank;
   staircase.max_rank = settings.max_rank;
   staircase.max_iterations = settings.max_iterations;
   staircase.gradient_tolerance = settings.gradient_tolerance * scale;
-  staircase.eigenvalue_tolerance = settings.certify_relative_gap * 1e-3 * scale;
+  staircase.cost_resolution = kCostResolution * scale;
+  // A quarter of the gap the certificate may leave, spread over the 3n columns it shifts.
+  const double columns = 3.0 * static_cast<double>(n);
+  staircase.eigenvalue_tolerance = 0.25 * settings.certify_absolute_gap * scale / columns;
+  staircase.eigenvalue_tolerance_per_cost = 0.25 * settings.certify_relative_gap / columns;
   const StaircaseSolution solution =
-      riemannianStaircase(form.Q, chordalRotations(form.Q), staircase);
+      riemannianStaircase(*problem, chordalRotations(*problem), staircase);
   result.rank = solution.rank;
   result.iterations = solution.iterations;
   result.min_eigenvalue = solution.min_eigenvalue;
   int refinement_iterations = 0;
   const Eigen::MatrixXd R =
-      refineRotations(form.Q, roundToRotations(solution.Y), staircase, refinement_iterations);
+      refineRotations(*problem, roundToRotations(solution.Y), staircase, refinement_iterations);
   result.iterations += refinement_iterations;
-  result.poses = posesOf(form, R);
+  result.poses = problem->poses(R);
   result.cost = poseGraphCost(graph, result.poses);
   const long double upper = provedPoseGraphCost(graph, result.poses);
   const long double lower = provedPoseGraphBound(
-      graph, solution.Lambda, std::max(0.0L, -static_cast<long double>(solution.min_eigenvalue)));
+      terms, solution.Lambda, std::max(0.0L, -static_cast<long double>(solution.min_eigenvalue)));
   result.lower_bound = static_cast<double>(lower);
   result.absolute_gap = static_cast<double>(upper - lower);
   result.relative_gap = upper == 0.0L ? 0.0 : static_cast<double>((upper - lower) / upper);

@@ -1,6 +1,5 @@
 #include "staircase.hpp"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <Eigen/QR>
@@ -68,9 +67,9 @@ struct Point {
   Matrix gradient;  // 2 (Y Q - Y Lambda), tangent
 };
 
-Point pointAt(const Matrix& Q, Matrix Y) {
+Point pointAt(const RotationProblem& problem, Matrix Y) {
   Point point;
-  point.YQ = Y * Q;
+  point.YQ = problem.times(Y);
   point.cost = inner(point.YQ, Y);
   point.Lambda.resize(static_cast<std::size_t>(blockCount(Y)));
   for (Eigen::Index i = 0; i < blockCount(Y); ++i) {
@@ -83,53 +82,64 @@ Point pointAt(const Matrix& Q, Matrix Y) {
 }
 
 // Hess f(Y)[Xi] = 2 Proj(Xi Q - Xi Lambda) (the embedded Stiefel metric).
-Matrix hessian(const Matrix& Q, const Point& point, const Matrix& Xi) {
-  return project(point.Y, 2.0 * (Xi * Q - timesBlocks(Xi, point.Lambda)));
+Matrix hessian(const RotationProblem& problem, const Point& point, const Matrix& Xi) {
+  return project(point.Y, 2.0 * (problem.times(Xi) - timesBlocks(Xi, point.Lambda)));
 }
 
-// Steihaug-Toint truncated CG on the model <g, eta> + <eta, H eta> / 2 within radius.
+// Steihaug-Toint truncated CG on the model <g, eta> + <eta, H eta> / 2 within radius, in the
+// norm of the preconditioner P (Proj of the problem's, SPD on the tangent space): the radius
+// bounds <eta, P^-1 eta> (Absil et al. 2007, Algorithm 3; Conn, Gould and Toint, sec. 7.5).
 struct Step {
   Matrix eta;
   Matrix H_eta;
+  double norm = 0.0;  // sqrt(<eta, P^-1 eta>)
 };
-Step truncatedCg(const Matrix& Q, const Point& point, double radius) {
+Step truncatedCg(const RotationProblem& problem, const Point& point, double radius) {
   const double gradient_norm = std::sqrt(inner(point.gradient, point.gradient));
   Step step{Matrix::Zero(point.Y.rows(), point.Y.cols()),
             Matrix::Zero(point.Y.rows(), point.Y.cols())};
   Matrix residual = point.gradient;
-  Matrix direction = -residual;
-  double residual_square = inner(residual, residual);
+  Matrix preconditioned = project(point.Y, problem.precondition(residual));
+  Matrix direction = -preconditioned;
+  double residual_z = inner(residual, preconditioned);
+  // <eta, P^-1 eta>, <eta, P^-1 d>, <d, P^-1 d>, kept by recurrence.
+  double e_Pe = 0.0, e_Pd = 0.0, d_Pd = residual_z;
   const double target = gradient_norm * std::min(gradient_norm, 0.1);  // superlinear
   for (int k = 0; k < kMaxInnerIterations; ++k) {
-    const Matrix H_direction = hessian(Q, point, direction);
+    const Matrix H_direction = hessian(problem, point, direction);
     const double curvature = inner(direction, H_direction);
-    const double alpha = residual_square / curvature;
-    const Matrix next = step.eta + alpha * direction;
-    if (!(curvature > 0.0) || inner(next, next) >= radius * radius) {
-      // To the boundary along the direction: |eta + tau d| = radius, tau >= 0.
-      const double a = inner(direction, direction);
-      const double b = 2.0 * inner(step.eta, direction);
-      const double c = inner(step.eta, step.eta) - radius * radius;
-      const double tau = (-b + std::sqrt(std::max(b * b - 4.0 * a * c, 0.0))) / (2.0 * a);
+    const double alpha = residual_z / curvature;
+    const double e_Pe_next = e_Pe + 2.0 * alpha * e_Pd + alpha * alpha * d_Pd;
+    if (!(curvature > 0.0) || e_Pe_next >= radius * radius) {
+      // To the boundary along the direction: |eta + tau d|_P = radius, tau >= 0.
+      const double tau =
+          (-e_Pd + std::sqrt(std::max(e_Pd * e_Pd + d_Pd * (radius * radius - e_Pe), 0.0))) / d_Pd;
       step.eta += tau * direction;
       step.H_eta += tau * H_direction;
+      step.norm = radius;
       return step;
     }
-    step.eta = next;
+    e_Pe = e_Pe_next;
+    step.eta += alpha * direction;
     step.H_eta += alpha * H_direction;
+    step.norm = std::sqrt(e_Pe);
     residual += alpha * H_direction;
-    const double next_square = inner(residual, residual);
-    if (std::sqrt(next_square) <= target) return step;
-    direction = -residual + (next_square / residual_square) * direction;
-    residual_square = next_square;
+    if (std::sqrt(inner(residual, residual)) <= target) return step;
+    preconditioned = project(point.Y, problem.precondition(residual));
+    const double next_z = inner(residual, preconditioned);
+    const double beta = next_z / residual_z;
+    residual_z = next_z;
+    direction = -preconditioned + beta * direction;
+    e_Pd = beta * (e_Pd + alpha * d_Pd);
+    d_Pd = residual_z + beta * beta * d_Pd;
   }
   return step;
 }
 
 // The trust region from Y at its rank until the gradient's norm is below the tolerance.
-Point optimize(const Matrix& Q, Matrix Y, const StaircaseSettings& settings, int& iterations,
-               bool& stationary) {
-  Point point = pointAt(Q, std::move(Y));
+Point optimize(const RotationProblem& problem, Matrix Y, const StaircaseSettings& settings,
+               int& iterations, bool& stationary) {
+  Point point = pointAt(problem, std::move(Y));
   double radius = kInitialRadius;
   const double max_radius = 10.0 * std::sqrt(static_cast<double>(point.Y.cols()));
   const double resolution = 64.0 * std::numeric_limits<double>::epsilon();
@@ -139,14 +149,15 @@ Point optimize(const Matrix& Q, Matrix Y, const StaircaseSettings& settings, int
       stationary = true;
       break;
     }
-    const Step step = truncatedCg(Q, point, radius);
+    const Step step = truncatedCg(problem, point, radius);
     const double predicted = -(inner(point.gradient, step.eta) + 0.5 * inner(step.eta, step.H_eta));
-    Point candidate = pointAt(Q, retract(point.Y, step.eta));
+    Point candidate = pointAt(problem, retract(point.Y, step.eta));
     const double actual = point.cost - candidate.cost;
-    const double floor = resolution * std::max(std::abs(point.cost), 1.0);
+    const double floor =
+        std::max(resolution * std::max(std::abs(point.cost), 1.0), settings.cost_resolution);
     // Below the cost's resolution the ratio is noise: a step that does not raise it is taken.
     const double ratio = predicted <= floor ? (actual >= -floor ? 1.0 : 0.0) : actual / predicted;
-    const double step_norm = std::sqrt(inner(step.eta, step.eta));
+    const double step_norm = step.norm;
     if (ratio < 0.25) {
       radius *= 0.25;
     } else if (ratio > 0.75 && step_norm >= 0.99 * radius) {
@@ -167,20 +178,14 @@ Eigen::Matrix3d nearestRotation(const Eigen::Matrix3d& A) {
 
 }  // namespace
 
-std::vector<Eigen::Matrix3d> multiplierBlocks(const Eigen::MatrixXd& Q, const Eigen::MatrixXd& Y) {
-  return pointAt(Q, Y).Lambda;
+std::vector<Eigen::Matrix3d> multiplierBlocks(const RotationProblem& problem,
+                                              const Eigen::MatrixXd& Y) {
+  return pointAt(problem, Y).Lambda;
 }
 
-Eigen::MatrixXd chordalRotations(const Eigen::MatrixXd& Q) {
-  const Eigen::Index n = Q.cols() / 3;
-  Matrix R = Matrix::Zero(3, 3 * n);
-  R.leftCols<3>().setIdentity();
-  if (n > 1) {
-    const Eigen::Index rest = 3 * (n - 1);
-    const Eigen::LDLT<Matrix> ldlt(Q.bottomRightCorner(rest, rest));
-    R.rightCols(rest) = -ldlt.solve(Q.bottomLeftCorner(rest, 3)).transpose();
-  }
-  for (Eigen::Index i = 1; i < n; ++i) {
+Eigen::MatrixXd chordalRotations(const RotationProblem& problem) {
+  Matrix R = problem.chordalSolution();
+  for (Eigen::Index i = 1; i < problem.poseCount(); ++i) {
     const Eigen::Matrix3d block = R.middleCols<3>(3 * i);
     R.middleCols<3>(3 * i) =
         block.allFinite() ? nearestRotation(block) : Eigen::Matrix3d::Identity();
@@ -188,39 +193,36 @@ Eigen::MatrixXd chordalRotations(const Eigen::MatrixXd& Q) {
   return R;
 }
 
-StaircaseSolution riemannianStaircase(const Eigen::MatrixXd& Q, const Eigen::MatrixXd& R_start,
+StaircaseSolution riemannianStaircase(const RotationProblem& problem,
+                                      const Eigen::MatrixXd& R_start,
                                       const StaircaseSettings& settings) {
-  const Eigen::Index n = Q.cols() / 3;
+  const Eigen::Index n = problem.poseCount();
   StaircaseSolution solution;
   Matrix Y = Matrix::Zero(settings.initial_rank, 3 * n);
   Y.topRows<3>() = R_start;
   for (int rank = settings.initial_rank; rank <= settings.max_rank; ++rank) {
     bool stationary = false;
-    Point point = optimize(Q, std::move(Y), settings, solution.iterations, stationary);
-    Matrix S = Q;
-    for (Eigen::Index i = 0; i < n; ++i) {
-      S.block<3, 3>(3 * i, 3 * i) -= point.Lambda[static_cast<std::size_t>(i)];
-    }
-    // The eigenvalues alone unless the staircase climbs: the eigenvectors cost twice as much.
-    Eigen::SelfAdjointEigenSolver<Matrix> eigen(S, Eigen::EigenvaluesOnly);
+    Point point = optimize(problem, std::move(Y), settings, solution.iterations, stationary);
+    const double tolerance =
+        settings.eigenvalue_tolerance + settings.eigenvalue_tolerance_per_cost * point.cost;
+    const MultiplierTest test = problem.testMultipliers(point.Lambda, tolerance);
     solution.Y = point.Y;
     solution.Lambda = point.Lambda;
-    solution.min_eigenvalue = eigen.eigenvalues()(0);
+    solution.min_eigenvalue = test.min_eigenvalue;
     solution.rank = rank;
-    solution.converged = stationary && solution.min_eigenvalue >= -settings.eigenvalue_tolerance;
-    if (solution.converged || rank == settings.max_rank) break;
-    eigen.compute(S);
+    solution.converged = stationary && test.positive_semidefinite;
+    if (solution.converged || rank == settings.max_rank || test.direction.size() == 0) break;
     // Escape the saddle along the eigenvector of the most negative eigenvalue, in a new row
     // (tangent at [Y; 0]), halving the step until the cost decreases (SE-Sync sec. 4.1.2).
     Matrix Y_up = Matrix::Zero(rank + 1, 3 * n);
     Y_up.topRows(rank) = point.Y;
     Matrix direction = Matrix::Zero(rank + 1, 3 * n);
-    direction.row(rank) = eigen.eigenvectors().col(0).transpose();
+    direction.row(rank) = test.direction.transpose();
     double alpha = std::sqrt(static_cast<double>(n));
     Y = Y_up;
     for (int halving = 0; halving < kEscapeHalvings; ++halving, alpha *= 0.5) {
       const Matrix trial = retract(Y_up, alpha * direction);
-      if (inner(trial * Q, trial) < point.cost) {
+      if (inner(problem.times(trial), trial) < point.cost) {
         Y = trial;
         break;
       }
@@ -244,16 +246,16 @@ Eigen::MatrixXd roundToRotations(const Eigen::MatrixXd& Y) {
   return to_first * R;
 }
 
-Eigen::MatrixXd refineRotations(const Eigen::MatrixXd& Q, const Eigen::MatrixXd& R,
+Eigen::MatrixXd refineRotations(const RotationProblem& problem, const Eigen::MatrixXd& R,
                                 const StaircaseSettings& settings, int& iterations) {
   bool stationary = false;
-  Matrix refined = optimize(Q, R, settings, iterations, stationary).Y;
+  Matrix refined = optimize(problem, R, settings, iterations, stationary).Y;
   // The retraction keeps each block's handedness for steps below a half turn; a block that
   // left SO(3) anyway, or a refinement that did not lower the cost, is not used.
   for (Eigen::Index i = 0; i < refined.cols() / 3; ++i) {
     if (refined.middleCols<3>(3 * i).determinant() < 0.0) return R;
   }
-  if (inner(refined * Q, refined) > inner(R * Q, R)) return R;
+  if (inner(problem.times(refined), refined) > inner(problem.times(R), R)) return R;
   const Eigen::Matrix3d to_first = refined.leftCols<3>().transpose();
   return to_first * refined;
 }

@@ -62,6 +62,9 @@ IsotropicWeights isotropicWeights(const Eigen::Matrix<double, 6, 6>& information
 /// not fixed). Edge k's problem is reported as "edge k: reason".
 std::string poseGraphError(const PoseGraph& graph);
 
+/// One edge's cost at poses (one a pose of the graph): tr(D Omega D^T).
+double edgeCost(const PoseGraphEdge& edge, const std::vector<Pose>& poses);
+
 /// The cost of poses (one a pose of the graph), summed over the edges.
 double poseGraphCost(const PoseGraph& graph, const std::vector<Pose>& poses);
 

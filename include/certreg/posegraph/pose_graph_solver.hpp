@@ -24,14 +24,15 @@ struct PoseGraphSettings {
   /// cost is small against the data's scale.
   double certify_relative_gap = 1e-6;
   double certify_absolute_gap = 1e-10;
-  /// The dense solver's limit (4 n - 1 unknowns in the proof's factorisation).
-  std::size_t max_poses = 400;
+  /// Graphs of at most this many poses are solved dense (Q formed, Eigen's factorisations);
+  /// larger ones sparse (CHOLMOD's factorisations, Lanczos for the staircase's escape).
+  std::size_t dense_max_poses = 200;
 };
 
 enum class PoseGraphStatus {
   kCertified,     ///< globally optimal within the gap, proved
   kNotCertified,  ///< the best poses found; the proved bound does not close the gap
-  kInvalidInput,  ///< poseGraphError, or more poses than max_poses
+  kInvalidInput,  ///< poseGraphError
 };
 const char* toString(PoseGraphStatus status);
 
