@@ -65,3 +65,30 @@ if(CERTREG_BUILD_PCL AND CERTREG_BUILD_APPS)
     $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>)
   add_dependencies(certreg_align_bench certreg_app)
 endif()
+
+# Certified pose graphs on the g2o benchmarks; SE-Sync is the peer when its C++ folder, built in
+# its build/ folder, is given (-DCERTREG_SESYNC_DIR=.../SE-Sync/C++; docs/posegraph.md).
+add_executable(certreg_posegraph_bench posegraph_bench.cpp)
+target_link_libraries(certreg_posegraph_bench PRIVATE certreg::posegraph benchmark::benchmark
+  certreg_warnings)
+target_compile_definitions(certreg_posegraph_bench PRIVATE
+  CERTREG_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+set(CERTREG_SESYNC_DIR "" CACHE PATH "SE-Sync's C++ folder, built in build/ (benchmark peer)")
+if(CERTREG_SESYNC_DIR)
+  find_library(SESYNC_LIBRARY SESync PATHS ${CERTREG_SESYNC_DIR}/build/lib NO_DEFAULT_PATH)
+  find_library(SESYNC_ILDL_LIBRARY ILDL PATHS ${CERTREG_SESYNC_DIR}/build/lib NO_DEFAULT_PATH)
+  find_library(SESYNC_LSCHOL_LIBRARY LSChol PATHS ${CERTREG_SESYNC_DIR}/build/lib NO_DEFAULT_PATH)
+  if(NOT (SESYNC_LIBRARY AND SESYNC_ILDL_LIBRARY AND SESYNC_LSCHOL_LIBRARY))
+    message(FATAL_ERROR "CERTREG_SESYNC_DIR: no built SE-Sync in ${CERTREG_SESYNC_DIR}/build/lib")
+  endif()
+  message(STATUS "certreg_posegraph_bench: SE-Sync found, comparing against it")
+  target_include_directories(certreg_posegraph_bench SYSTEM PRIVATE
+    ${CERTREG_SESYNC_DIR}/SE-Sync/include ${CERTREG_SESYNC_DIR}/Optimization/include
+    ${CERTREG_SESYNC_DIR}/Preconditioners/Preconditioners/include
+    ${CERTREG_SESYNC_DIR}/Preconditioners/SymILDL ${CHOLMOD_INCLUDE_DIR})
+  target_link_libraries(certreg_posegraph_bench PRIVATE ${SESYNC_LIBRARY} ${SESYNC_ILDL_LIBRARY}
+    ${SESYNC_LSCHOL_LIBRARY})
+  target_compile_definitions(certreg_posegraph_bench PRIVATE CERTREG_HAVE_SESYNC)
+else()
+  message(STATUS "certreg_posegraph_bench: SE-Sync not given, its benchmarks are skipped")
+endif()

@@ -9,14 +9,14 @@
 namespace certreg {
 
 /// Each edge adds A Omega A^T (D = X A), a term a product A_u Omega_cd A_v of three data values
-/// computed in long double, so |M_exact - precise| <= gamma_(count + 2) magnitudes (long double's
-/// gamma) and |M_exact - values| <= gamma_(count + 2) magnitudes (double's), entry by entry,
-/// M_exact the matrix of the data in exact arithmetic.
+/// computed in long double, so |M_exact - precise| <= gamma_(max_count + 2) magnitudes (long
+/// double's gamma), entry by entry, M_exact the matrix of the data in exact arithmetic, and
+/// values = precise rounded to double.
 struct DataMatrixTerms {
-  Eigen::SparseMatrix<double> values;        ///< poseGraphDataMatrix
-  Eigen::SparseMatrix<long double> precise;  ///< the same summed in long double
-  Eigen::SparseMatrix<double> magnitudes;    ///< the sums of the terms' magnitudes
-  Eigen::SparseMatrix<double> counts;        ///< how many terms each entry sums
+  Eigen::SparseMatrix<double> values;           ///< poseGraphDataMatrix
+  Eigen::SparseMatrix<long double> precise;     ///< summed in long double
+  Eigen::SparseMatrix<long double> magnitudes;  ///< the sums of the terms' magnitudes
+  std::size_t max_count = 0;                    ///< at least the number of terms any entry sums
 };
 DataMatrixTerms dataMatrixTerms(const PoseGraph& graph);
 

@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -15,6 +16,9 @@ namespace {
 
 constexpr double kRotationTolerance = 1e-6;  // of |R^T R - I| and |det R - 1| for measured R_ij
 constexpr double kWeightMatrixTolerance = 1e-12;  // relative, of Omega's symmetry and eigenvalues
+// addWeightedEdge's products landing on one entry: X's columns of a pose's rotation appear in
+// four of D's entries lists (one for each column of D), so a pair of them 4 x 4 times.
+constexpr std::size_t kTermsAnEdgeAddsToAnEntry = 16;
 
 // Whether every pose is reached from pose 0 by the edges `uses` accepts (union-find).
 template <typename Uses>
@@ -173,19 +177,18 @@ DataMatrixTerms dataMatrixTerms(const PoseGraph& graph) {
   DataMatrixTerms terms;
   terms.precise.resize(4 * n, 4 * n);
   terms.precise.setFromTriplets(triplets.begin(), triplets.end());  // duplicates summed in order
-  auto assemble = [&](Eigen::SparseMatrix<double>& matrix, auto term) {
-    std::vector<Eigen::Triplet<double>> entries;
-    entries.reserve(triplets.size());
-    for (const Eigen::Triplet<long double>& triplet : triplets) {
-      entries.emplace_back(triplet.row(), triplet.col(), term(triplet.value()));
-    }
-    matrix.resize(4 * n, 4 * n);
-    matrix.setFromTriplets(entries.begin(), entries.end());
-  };
-  assemble(terms.values, [](long double value) { return static_cast<double>(value); });
-  assemble(terms.magnitudes,
-           [](long double value) { return static_cast<double>(std::abs(value)); });
-  assemble(terms.counts, [](long double) { return 1.0; });
+  terms.values = terms.precise.cast<double>();
+  for (Eigen::Triplet<long double>& triplet : triplets) {
+    triplet = {triplet.row(), triplet.col(), std::abs(triplet.value())};
+  }
+  terms.magnitudes.resize(4 * n, 4 * n);
+  terms.magnitudes.setFromTriplets(triplets.begin(), triplets.end());
+  std::vector<std::size_t> degrees(graph.pose_count, 0);
+  for (const PoseGraphEdge& edge : graph.edges) {
+    ++degrees[edge.i];
+    ++degrees[edge.j];
+  }
+  terms.max_count = kTermsAnEdgeAddsToAnEntry * *std::max_element(degrees.begin(), degrees.end());
   return terms;
 }
 

@@ -23,9 +23,14 @@ using LongDoubleCholesky =
     Eigen::SimplicialLLT<SparseLd, Eigen::Lower, Eigen::NaturalOrdering<int>>;
 using VectorXld = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
 
+// sigma = (1 + margin) (estimate + allowances); a factorisation that fails doubles the margin.
 constexpr long double kFirstMargin = 0.125L;
-constexpr long double kMarginGrowth = 8.0L;
-constexpr int kProofTries = 6;
+constexpr long double kMarginGrowth = 2.0L;
+constexpr int kProofTries = 8;
+// The long double factor's error bound estimated from the double factor of nearly the same
+// matrix (the same order, |L| within rounding), with this much to spare.
+constexpr long double kEstimateSpare = 1.25L;
+constexpr int kDoubleProofTries = 2;
 // Gershgorin's weight of the translations' rows against the rotations' (choleskyErrorRowSums):
 // moves the factorisation's error bound from the translations' rows, where the Schur complement
 // amplifies it, to the rotations'. Measured on the g2o benchmarks: 16 certifies parking-garage
@@ -34,7 +39,7 @@ constexpr long double kTranslationWeight = 16.0L;
 
 // K = M - diag(0, Lambda) in long double over the unknowns but pose 0's translation (M's index
 // 0), and shift_j >= sum_k |K_exact - K|_jk: K_exact - K >= -diag(shift) (Gershgorin), the
-// entries' distances bounded by gamma_(count + 2) of the magnitudes for M's rounding
+// entries' distances bounded by gamma_(max_count + 2) of the magnitudes for M's rounding
 // (data_matrix.hpp) and u (|M| + |Lambda|) for the subtraction of Lambda.
 struct ShiftedData {
   SparseLd K;
@@ -50,15 +55,12 @@ ShiftedData shiftedData(const DataMatrixTerms& M, const std::vector<Eigen::Matri
   const Eigen::Index N = 4 * n - 1;
   const long double u = unitRoundoff<long double>();
   data.K = M.precise.block(1, 1, N, N);
-  const Sparse magnitudes = M.magnitudes.block(1, 1, N, N);
-  const Sparse counts = M.counts.block(1, 1, N, N);
+  const SparseLd magnitudes = M.magnitudes.block(1, 1, N, N);
+  const long double data_gamma = gamma<long double>(static_cast<long double>(M.max_count) + 2);
   data.shift = VectorXld::Zero(N);
   for (Eigen::Index col = 0; col < N; ++col) {
-    Sparse::InnerIterator count(counts, col);
-    for (Sparse::InnerIterator it(magnitudes, col); it; ++it, ++count) {
-      // The magnitudes' own rounding to double, within u_double.
-      data.shift(it.row()) +=
-          gamma<long double>(count.value() + 2.0L) * it.value() * (1.0L + unitRoundoff<double>());
+    for (SparseLd::InnerIterator it(magnitudes, col); it; ++it) {
+      data.shift(it.row()) += data_gamma * it.value();
     }
   }
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -98,12 +100,12 @@ long double boundOf(const ShiftedData& data, Eigen::Index n, long double sigma) 
   return lowerToDouble(bound - 2.0L * u * std::abs(bound));
 }
 
-// gamma_(c + 1) (|L| |L|^T w)_j / w_j in long double's rounding (the factor may be double's,
-// then an estimate for a long double factor of the same matrix), c the longest row of L, j in
-// the unpermuted rows (row_of(j) its row in L): with P G P^T = L L^T - E, |E| <= gamma_(c + 1)
+// gamma_(c + 1) (|L| |L|^T w)_j / w_j in Arithmetic's rounding (a double factor bounded in long
+// double's is an estimate for a long double factor of the same matrix), c the longest row of L, j
+// in the unpermuted rows (row_of(j) its row in L): with P G P^T = L L^T - E, |E| <= gamma_(c + 1)
 // |L| |L|^T (Demmel 1989, Higham Thm. 10.3: each entry an inner product of at most c terms), so
 // E <= diag of these weighted row sums (Gershgorin's, with weights w > 0).
-template <typename Scalar>
+template <typename Arithmetic, typename Scalar>
 VectorXld choleskyErrorRowSums(const Eigen::SparseMatrix<Scalar>& L, const Eigen::VectorXi& row_of,
                                const VectorXld& weights) {
   const Eigen::Index N = L.rows();
@@ -123,7 +125,7 @@ VectorXld choleskyErrorRowSums(const Eigen::SparseMatrix<Scalar>& L, const Eigen
       rows(it.row()) += std::abs(static_cast<long double>(it.value())) * column_sums(col);
     }
   }
-  const long double g = gamma<long double>(static_cast<long double>(row_counts.maxCoeff()) + 1);
+  const long double g = gamma<Arithmetic>(static_cast<long double>(row_counts.maxCoeff()) + 1);
   // Each sum has at most N terms, each term at most two roundings, and the division one.
   const long double growth = 1.0L + gamma<long double>(static_cast<long double>(N) + 3);
   VectorXld bound(N);
@@ -148,12 +150,28 @@ SparseLd shiftedMatrix(const ShiftedData& data, Eigen::Index n, long double sigm
   return G;
 }
 
-// G factored in long double (the factorisation's error on the translations' rows is amplified
-// by the Schur complement, by about the squared distances of the poses from pose 0: double's
-// is too coarse for a tight bound), in CHOLMOD's fill-reducing order; proved once the factor's
-// own error bound is within the allowance c. c starts from the bound of CHOLMOD's double factor
-// of the same matrix scaled to long double, and each try that falls short allows twice what
-// its factor needed.
+// (|G - double(G)| w)_j / w_j, the rounding of G to double (exact differences in long double).
+VectorXld conversionErrorRowSums(const SparseLd& G, const VectorXld& weights) {
+  VectorXld rows = VectorXld::Zero(G.rows());
+  for (Eigen::Index col = 0; col < G.outerSize(); ++col) {
+    for (SparseLd::InnerIterator it(G, col); it; ++it) {
+      const long double error = std::abs(it.value() - static_cast<double>(it.value()));
+      rows(it.row()) += error * weights(col);
+      if (it.row() != col) rows(col) += error * weights(it.row());  // the upper triangle's
+    }
+  }
+  const long double growth = 1.0L + gamma<long double>(static_cast<long double>(G.rows()) + 3);
+  for (Eigen::Index j = 0; j < G.rows(); ++j) rows(j) = roundedUp(rows(j) * growth / weights(j));
+  return rows;
+}
+
+// G's proof: the lower triangle of G (long double, G's own allowance for its factor within c
+// subtracted) factored in double by CHOLMOD, or in long double by Eigen in CHOLMOD's order (the
+// factorisation's error on the translations' rows is amplified by the Schur complement, by
+// about the squared distances of the poses from pose 0: double's is too coarse for a tight
+// bound on some graphs). Proved once the bound on the factor's error, and for double the
+// rounding of G to double, is within c; c starts from the bound of a first double factor and
+// each try that falls short allows twice what its factor needed. Double first, two tries.
 long double provedBound(const ShiftedData& data, Eigen::Index n, long double shift_estimate) {
   const Eigen::Index N = data.K.rows();
   const long double u = unitRoundoff<long double>();
@@ -171,18 +189,31 @@ long double provedBound(const ShiftedData& data, Eigen::Index n, long double shi
            std::numeric_limits<long double>::min();
   };
   long double margin = kFirstMargin;
-  SparseCholesky ordering;
-  const bool double_factored = ordering.factorize(
-      shiftedMatrix(data, n, sigmaFor(margin), cholesky_allowance).cast<double>());
-  const Eigen::VectorXi permutation = ordering.permutation();  // row k of L: G's row permutation(k)
-  if (permutation.size() != N) return -std::numeric_limits<long double>::infinity();
-  Eigen::VectorXi row_of(N);
-  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order(N);
-  for (Eigen::Index k = 0; k < N; ++k) row_of(permutation(k)) = static_cast<int>(k);
-  order.indices() = row_of;
-  if (double_factored) {
-    cholesky_allowance = 2.0L * choleskyErrorRowSums(ordering.factor().L, row_of, weights);
+  SparseCholesky ordering;  // CHOLMOD: the double factors and the fill-reducing order
+  Eigen::VectorXi row_of;   // G's row j is row row_of(j) of L
+  VectorXld long_double_estimate = VectorXld::Zero(N);
+  for (int attempt = 0; attempt < kDoubleProofTries; ++attempt) {
+    const long double sigma = sigmaFor(margin);
+    const SparseLd G = shiftedMatrix(data, n, sigma, cholesky_allowance);
+    const bool factored = ordering.factorize(G.cast<double>());
+    const Eigen::VectorXi permutation = ordering.permutation();
+    if (permutation.size() != N) return -std::numeric_limits<long double>::infinity();
+    row_of.resize(N);
+    for (Eigen::Index k = 0; k < N; ++k) row_of(permutation(k)) = static_cast<int>(k);
+    if (!factored) break;
+    const SparseCholesky::Factor factor = ordering.factor();
+    const VectorXld needed = choleskyErrorRowSums<double>(factor.L, row_of, weights) +
+                             conversionErrorRowSums(G, weights);
+    if ((needed.array() <= cholesky_allowance.array()).all()) return boundOf(data, n, sigma);
+    if (attempt == 0) {
+      long_double_estimate =
+          kEstimateSpare * choleskyErrorRowSums<long double>(factor.L, row_of, weights);
+    }
+    cholesky_allowance = cholesky_allowance.cwiseMax(2.0L * needed);
   }
+  cholesky_allowance = long_double_estimate;
+  Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order(N);
+  order.indices() = row_of;
   LongDoubleCholesky cholesky;
   for (int attempt = 0; attempt < kProofTries; ++attempt) {
     const long double sigma = sigmaFor(margin);
@@ -195,7 +226,8 @@ long double provedBound(const ShiftedData& data, Eigen::Index n, long double shi
       margin *= kMarginGrowth;
       continue;
     }
-    const VectorXld needed = choleskyErrorRowSums(SparseLd(cholesky.matrixL()), row_of, weights);
+    const VectorXld needed =
+        choleskyErrorRowSums<long double>(SparseLd(cholesky.matrixL()), row_of, weights);
     if ((needed.array() <= cholesky_allowance.array()).all()) return boundOf(data, n, sigma);
     cholesky_allowance = cholesky_allowance.cwiseMax(2.0L * needed);
   }

@@ -16,6 +16,8 @@ namespace {
 
 // The cost's resolution relative to the form's scale (staircase.hpp).
 constexpr double kCostResolution = 1e3 * std::numeric_limits<double>::epsilon();
+// The proof's first shift, at least this fraction of the staircase's eigenvalue tolerance.
+constexpr long double kLeastShiftFraction = 1e-3L;
 
 }  // namespace
 
@@ -79,8 +81,14 @@ PoseGraphResult solvePoseGraph(const PoseGraph& graph, const PoseGraphSettings& 
   result.poses = problem->poses(R);
   result.cost = poseGraphCost(graph, result.poses);
   const long double upper = provedPoseGraphCost(graph, result.poses);
-  const long double lower = provedPoseGraphBound(
-      terms, solution.Lambda, std::max(0.0L, -static_cast<long double>(solution.min_eigenvalue)));
+  // The shift to try first: -lambda_min, at least a little of what the staircase's test allows
+  // (Q - Lambda's null space, the common rotation, needs some for the allowances' share).
+  const double tolerance =
+      staircase.eigenvalue_tolerance + staircase.eigenvalue_tolerance_per_cost * result.cost;
+  const long double lower =
+      provedPoseGraphBound(terms, solution.Lambda,
+                           std::max(kLeastShiftFraction * tolerance,
+                                    -static_cast<long double>(solution.min_eigenvalue)));
   result.lower_bound = static_cast<double>(lower);
   result.absolute_gap = static_cast<double>(upper - lower);
   result.relative_gap = upper == 0.0L ? 0.0 : static_cast<double>((upper - lower) / upper);

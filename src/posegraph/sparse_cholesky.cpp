@@ -40,7 +40,7 @@ struct SparseCholesky::State {
     cholmod_start(&common);
     common.print = 0;  // failures are reported by the return value, not on stdout
     common.supernodal = CHOLMOD_SUPERNODAL;
-    common.final_ll = 1;
+    common.final_ll = 1;  // L L^T either way
   }
   ~State() {
     if (factor != nullptr) cholmod_free_factor(&factor, &common);

@@ -1,6 +1,7 @@
 #pragma once
 
-// A sparse Cholesky factorisation P A P^T = L L^T by CHOLMOD (SuiteSparse): supernodal, with a
+// A sparse Cholesky factorisation P A P^T = L L^T by CHOLMOD (SuiteSparse): supernodal or
+// simplicial as CHOLMOD finds faster, with a
 // fill-reducing ordering found once for a pattern. Internal to certreg::posegraph.
 
 #include <Eigen/Core>

@@ -24,6 +24,7 @@ class SparseRotationProblem final : public RotationProblem {
   SparseRotationProblem(const PoseGraph& graph, const Sparse& M, Eigen::Index n) : n_(n) {
     M_tt_ = M.block(1, 1, n - 1, n - 1);
     M_tR_ = M.block(1, n, n - 1, 3 * n);
+    M_Rt_ = M_tR_.transpose();
     M_RR_ = M.block(n, n, 3 * n, 3 * n);
     free_ = dropRows(M, {0, n, n + 1, n + 2});  // t_0 and R_0 fixed
     free_column_R0_ = Matrix(M.block(0, n, 4 * n, 3));
@@ -35,9 +36,11 @@ class SparseRotationProblem final : public RotationProblem {
   Eigen::Index poseCount() const override { return n_; }
   double scale() const override { return M_RR_.norm(); }
 
+  // Y Q = Y M_RR - (M_tt^-1 M_tR Y^T)^T M_tR, every product a dense row block times a
+  // column-major sparse matrix (Y's columns contiguous).
   Matrix times(const Matrix& Y) const override {
-    const Matrix Yt = Y.transpose();
-    return (M_RR_ * Yt - M_tR_.transpose() * translations_.solve(M_tR_ * Yt)).transpose();
+    const Matrix translations = translations_.solve((Y * M_Rt_).transpose());  // (n - 1) x r
+    return Y * M_RR_ - translations.transpose() * M_tR_;
   }
 
   // (L + lambda I)^-1 scaled by L's mean diagonal (so that P is about the identity on
@@ -197,7 +200,7 @@ class SparseRotationProblem final : public RotationProblem {
   }
 
   Eigen::Index n_;
-  Sparse M_tt_, M_tR_, M_RR_;
+  Sparse M_tt_, M_tR_, M_Rt_, M_RR_;
   Sparse free_;            // M without t_0 and R_0
   Matrix free_column_R0_;  // M's columns of R_0
   Sparse shifted_;         // M without t_0: the test's pattern

@@ -24,9 +24,11 @@ struct PoseGraphSettings {
   /// cost is small against the data's scale.
   double certify_relative_gap = 1e-6;
   double certify_absolute_gap = 1e-10;
-  /// Graphs of at most this many poses are solved dense (Q formed, Eigen's factorisations);
-  /// larger ones sparse (CHOLMOD's factorisations, Lanczos for the staircase's escape).
-  std::size_t dense_max_poses = 200;
+  /// Graphs of at most this many poses are solved dense (Q formed, its eigenvalues computed);
+  /// larger ones sparse (Q applied through CHOLMOD's factor of M_tt, the staircase's test a
+  /// factorisation, its escape by Lanczos). 25 is the crossover measured on loops and grids
+  /// (bench/posegraph_bench.cpp).
+  std::size_t dense_max_poses = 25;
 };
 
 enum class PoseGraphStatus {
