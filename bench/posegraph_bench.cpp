@@ -42,7 +42,7 @@ void solveGraph(benchmark::State& state, const PoseGraph& graph, PoseGraphSettin
   PoseGraphResult result;
   for (auto _ : state) {
     result = solvePoseGraph(graph, settings);
-    benchmark::DoNotOptimize(result.cost);
+    benchmark::DoNotOptimize(result);
   }
   reportResult(state, result);
 }
@@ -114,7 +114,7 @@ void registerBenchmarks() {
           SESync::SESyncResult result;
           for (auto _ : state) {
             result = SESync::SESync(measurements, options);
-            benchmark::DoNotOptimize(result.Fxhat);
+            benchmark::DoNotOptimize(result);
           }
           state.counters["F"] = result.Fxhat;
           state.counters["certified"] = result.status == SESync::GlobalOpt ? 1.0 : 0.0;

@@ -11,3 +11,6 @@ target_link_libraries(solve_example PRIVATE certreg::certreg)
 
 add_executable(icp_example icp_example.cpp)
 target_link_libraries(icp_example PRIVATE certreg::pcl)
+
+add_executable(posegraph_example posegraph_example.cpp)
+target_link_libraries(posegraph_example PRIVATE certreg::posegraph)

@@ -20,3 +20,4 @@ cmake -S examples -B build/examples -G Ninja -DCMAKE_BUILD_TYPE=Release \
 cmake --build build/examples
 build/examples/solve_example
 build/examples/icp_example
+build/examples/posegraph_example

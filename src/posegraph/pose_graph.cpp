@@ -41,35 +41,50 @@ bool connected(const PoseGraph& graph, Uses uses) {
   return components == 1;
 }
 
-// A_e Omega A_e^T for D = X A_e (A_e: 4n x 4, at most 17 non-zeros): every product
-// A_u Omega_(c_u c_v) A_v of two non-zeros once, added to (p_u, p_v) and to (p_v, p_u) together
-// so that the sums are symmetric to the bit.
+// A_e Omega A_e^T for D = X A_e (A_e: 4n x 4, at most 17 non-zeros in 8 of X's columns): every
+// product A_u Omega_(c_u c_v) A_v of two non-zeros once, in long double, summed per entry of the
+// 8 x 8 block with the sum of the products' magnitudes, added to (p_u, p_v) and to (p_v, p_u)
+// together so that the sums are symmetric to the bit; add(row, col, sum, magnitudes) then for
+// each of the 64 entries.
 template <typename Add>
 void addWeightedEdge(const PoseGraphEdge& edge, Eigen::Index n, Add& add) {
   struct Entry {
-    Eigen::Index row;  // of X's column
-    int column;        // of D
+    int local;   // X's column: R_j's three, R_i's three, t_j, t_i
+    int column;  // of D
     double value;
   };
   std::vector<Entry> entries;
-  const Eigen::Index ti = static_cast<Eigen::Index>(edge.i);
-  const Eigen::Index tj = static_cast<Eigen::Index>(edge.j);
-  const Eigen::Index ri = n + 3 * ti, rj = n + 3 * tj;
+  entries.reserve(17);
   for (int c = 0; c < 3; ++c) {  // D's column c: (R_j)_c - sum_a (R_i)_a R_ij(a, c)
-    entries.push_back({rj + c, c, 1.0});
-    for (int a = 0; a < 3; ++a) entries.push_back({ri + a, c, -edge.R_ij(a, c)});
+    entries.push_back({c, c, 1.0});
+    for (int a = 0; a < 3; ++a) entries.push_back({3 + a, c, -edge.R_ij(a, c)});
   }
-  entries.push_back({tj, 3, 1.0});  // D's column 3: t_j - t_i - sum_a (R_i)_a t_ij(a)
-  entries.push_back({ti, 3, -1.0});
-  for (int a = 0; a < 3; ++a) entries.push_back({ri + a, 3, -edge.t_ij(a)});
+  entries.push_back({6, 3, 1.0});  // D's column 3: t_j - t_i - sum_a (R_i)_a t_ij(a)
+  entries.push_back({7, 3, -1.0});
+  for (int a = 0; a < 3; ++a) entries.push_back({3 + a, 3, -edge.t_ij(a)});
   const Eigen::Matrix4d omega = edge.omega();
+  Eigen::Matrix<long double, 8, 8> sums = Eigen::Matrix<long double, 8, 8>::Zero();
+  Eigen::Matrix<long double, 8, 8> magnitudes = Eigen::Matrix<long double, 8, 8>::Zero();
   for (std::size_t u = 0; u < entries.size(); ++u) {
     for (std::size_t v = u; v < entries.size(); ++v) {
       const long double value = static_cast<long double>(entries[u].value) *
                                 omega(entries[u].column, entries[v].column) * entries[v].value;
-      add(entries[u].row, entries[v].row, value);
-      if (u != v) add(entries[v].row, entries[u].row, value);
+      const int a = entries[u].local, b = entries[v].local;
+      sums(a, b) += value;
+      magnitudes(a, b) += std::abs(value);
+      if (u != v) {
+        sums(b, a) += value;
+        magnitudes(b, a) += std::abs(value);
+      }
     }
+  }
+  const Eigen::Index ti = static_cast<Eigen::Index>(edge.i);
+  const Eigen::Index tj = static_cast<Eigen::Index>(edge.j);
+  const Eigen::Index rows[8] = {
+      n + 3 * tj, n + 3 * tj + 1, n + 3 * tj + 2, n + 3 * ti, n + 3 * ti + 1, n + 3 * ti + 2, tj,
+      ti};
+  for (int b = 0; b < 8; ++b) {
+    for (int a = 0; a < 8; ++a) add(rows[a], rows[b], sums(a, b), magnitudes(a, b));
   }
 }
 
@@ -168,21 +183,20 @@ double poseGraphCost(const PoseGraph& graph, const std::vector<Pose>& poses) {
 
 DataMatrixTerms dataMatrixTerms(const PoseGraph& graph) {
   const Eigen::Index n = static_cast<Eigen::Index>(graph.pose_count);
-  std::vector<Eigen::Triplet<long double>> triplets;
-  triplets.reserve(graph.edges.size() * 17 * 17);
-  auto add = [&](Eigen::Index row, Eigen::Index col, long double value) {
-    triplets.emplace_back(row, col, value);
+  std::vector<Eigen::Triplet<long double>> sums, magnitudes;
+  sums.reserve(graph.edges.size() * 64);
+  magnitudes.reserve(graph.edges.size() * 64);
+  auto add = [&](Eigen::Index row, Eigen::Index col, long double sum, long double magnitude) {
+    sums.emplace_back(row, col, sum);
+    magnitudes.emplace_back(row, col, magnitude);
   };
   for (const PoseGraphEdge& edge : graph.edges) addWeightedEdge(edge, n, add);
   DataMatrixTerms terms;
   terms.precise.resize(4 * n, 4 * n);
-  terms.precise.setFromTriplets(triplets.begin(), triplets.end());  // duplicates summed in order
+  terms.precise.setFromTriplets(sums.begin(), sums.end());  // duplicates summed in order
   terms.values = terms.precise.cast<double>();
-  for (Eigen::Triplet<long double>& triplet : triplets) {
-    triplet = {triplet.row(), triplet.col(), std::abs(triplet.value())};
-  }
   terms.magnitudes.resize(4 * n, 4 * n);
-  terms.magnitudes.setFromTriplets(triplets.begin(), triplets.end());
+  terms.magnitudes.setFromTriplets(magnitudes.begin(), magnitudes.end());
   std::vector<std::size_t> degrees(graph.pose_count, 0);
   for (const PoseGraphEdge& edge : graph.edges) {
     ++degrees[edge.i];
