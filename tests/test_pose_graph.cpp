@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <cmath>
 #include <filesystem>
 #include <random>
 #include <sstream>
@@ -89,6 +90,55 @@ TEST(PoseGraph, DataMatrixGivesTheCostAndIsSemidefinite) {
   EXPECT_NEAR(poseGraphCost(exact, truth), 0.0, 1e-20);
   EXPECT_NEAR(poseGraphCost(exact, moved), 0.0, 1e-20);
   EXPECT_NEAR(traceForm(poseGraphDataMatrix(exact), moved), 0.0, 1e-9);
+}
+
+TEST(PoseGraph, PointPairsJoinTheTraceForm) {
+  // Point pairs w ||T_i p_i - T_j p_j||^2 with the edges: the trace form still gives the cost
+  // summed term by term, PSD, and zero where the points agree.
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> normal;
+  const std::vector<Pose> truth = randomPoses(6, rng);
+  PoseGraph graph = graphOf(truth, 0.1, rng);
+  for (std::size_t k = 0; k < 40; ++k) {
+    PosePointPair pair;
+    pair.i = k % 6;
+    pair.j = (k * 7 + 1) % 6 == pair.i ? (pair.i + 1) % 6 : (k * 7 + 1) % 6;
+    const Eigen::Vector3d world(normal(rng), normal(rng), normal(rng));
+    pair.point_i = truth[pair.i].R.transpose() * (world - truth[pair.i].t);
+    pair.point_j = truth[pair.j].R.transpose() * (world - truth[pair.j].t);
+    pair.weight = 0.5 + static_cast<double>(k % 3);
+    graph.point_pairs.push_back(pair);
+  }
+  ASSERT_EQ(poseGraphError(graph), "");
+  for (const PosePointPair& pair : graph.point_pairs) {
+    EXPECT_NEAR(pointPairCost(pair, truth), 0.0, 1e-20);
+  }
+  const std::vector<Pose> elsewhere = randomPoses(6, rng);
+  const double cost = poseGraphCost(graph, elsewhere);
+  double by_hand = 0.0;
+  for (const PoseGraphEdge& edge : graph.edges) by_hand += edgeCost(edge, elsewhere);
+  for (const PosePointPair& pair : graph.point_pairs) {
+    const Eigen::Vector3d a = elsewhere[pair.i].R * pair.point_i + elsewhere[pair.i].t;
+    const Eigen::Vector3d b = elsewhere[pair.j].R * pair.point_j + elsewhere[pair.j].t;
+    by_hand += pair.weight * (a - b).squaredNorm();
+  }
+  EXPECT_NEAR(cost, by_hand, 1e-12 * cost);
+  const Eigen::SparseMatrix<double> M = poseGraphDataMatrix(graph);
+  EXPECT_NEAR(traceForm(M, elsewhere), cost, 1e-11 * cost);
+  const Eigen::MatrixXd dense = Eigen::MatrixXd(M);
+  EXPECT_EQ((dense - dense.transpose()).norm(), 0.0);
+  const Eigen::VectorXd eigenvalues =
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense).eigenvalues();
+  EXPECT_GT(eigenvalues(0), -1e-12 * eigenvalues.cwiseAbs().maxCoeff());
+  PoseGraph bad = graph;
+  bad.point_pairs[3].weight = -1.0;
+  EXPECT_EQ(poseGraphError(bad), "point pair 3: negative weight");
+  bad = graph;
+  bad.point_pairs[5].j = bad.point_pairs[5].i;
+  EXPECT_EQ(poseGraphError(bad), "point pair 5: from a pose to itself");
+  bad = graph;
+  bad.point_pairs[0].point_j.x() = std::nan("");
+  EXPECT_EQ(poseGraphError(bad), "point pair 0: non-finite value");
 }
 
 TEST(PoseGraph, IsotropicWeightsOfAnInformationMatrix) {

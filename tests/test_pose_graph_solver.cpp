@@ -300,5 +300,63 @@ TEST(PairwiseEdges, MultiViewGraphFromCertifiedPairsBeatsChaining) {
   EXPECT_LT(graph_error, 0.7 * chained_error) << graph_error << " vs " << chained_error;
 }
 
+TEST(PoseGraphSolver, ExactMultiViewPointToPointIsCertifiedBelowThePairwiseSurrogate) {
+  // Six scans of one random point set, each point seen in neighbouring scans with noise: the
+  // joint cost sum ||T_i p - T_j q||^2 of the point pairs is certified at its global optimum,
+  // which costs at most what the truth and the pose graph of certified pairwise edges (its
+  // second-order surrogate) cost in it, and lies near the latter.
+  std::mt19937_64 rng(53);
+  std::normal_distribution<double> normal;
+  const std::size_t scans = 6;
+  std::vector<Eigen::Vector3d> world(25);
+  for (Eigen::Vector3d& p : world) p = 2.0 * Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+  std::vector<Pose> truth(scans);
+  for (std::size_t k = 1; k < scans; ++k) {
+    truth[k].R = randomRotation(rng);
+    truth[k].t = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+  }
+  auto seen = [&](std::size_t k, const Eigen::Vector3d& p) -> Eigen::Vector3d {
+    return truth[k].R.transpose() * (p - truth[k].t) +
+           0.05 * Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+  };
+  PoseGraph exact, surrogate;
+  exact.pose_count = surrogate.pose_count = scans;
+  Registration registration;
+  for (std::size_t k = 0; k < scans; ++k) {
+    for (const std::size_t other : {(k + 1) % scans, (k + 2) % scans}) {
+      std::vector<Correspondence> correspondences;
+      for (const Eigen::Vector3d& p : world) {
+        PosePointPair pair;
+        pair.i = k;
+        pair.j = other;
+        pair.point_i = seen(k, p);
+        pair.point_j = seen(other, p);
+        exact.point_pairs.push_back(pair);
+        correspondences.push_back(Correspondence::pointToPoint(pair.point_j, pair.point_i));
+      }
+      const QuadraticForm form = buildQuadraticForm(correspondences);
+      const RegistrationResult pairwise = registration.solve(form);
+      ASSERT_TRUE(pairwise.certified());
+      surrogate.edges.push_back(pairwiseEdge(k, other, pairwise, form));
+    }
+  }
+  for (const std::size_t dense_max_poses : {std::size_t{0}, scans}) {
+    PoseGraphSettings settings;
+    settings.dense_max_poses = dense_max_poses;
+    const PoseGraphResult result = solvePoseGraph(exact, settings);
+    ASSERT_TRUE(result.certified()) << result.reason;
+    const PoseGraphResult approximate = solvePoseGraph(surrogate, settings);
+    ASSERT_TRUE(approximate.certified()) << approximate.reason;
+    EXPECT_NEAR(result.cost, poseGraphCost(exact, result.poses), 1e-12 * result.cost);
+    EXPECT_LE(result.cost, poseGraphCost(exact, truth));
+    EXPECT_LE(result.cost, poseGraphCost(exact, approximate.poses));
+    EXPECT_LE(result.lower_bound, result.cost);
+    for (std::size_t k = 1; k < scans; ++k) {
+      EXPECT_LT(angleBetween(result.poses[k].R, approximate.poses[k].R), 0.01) << k;
+      EXPECT_LT(angleBetween(result.poses[k].R, truth[k].R), 0.05) << k;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace certreg

@@ -8,10 +8,10 @@
 
 namespace certreg {
 
-/// Each edge adds A Omega A^T (D = X A), a term a product A_u Omega_cd A_v of three data values
-/// computed in long double, so |M_exact - precise| <= gamma_(max_count + 2) magnitudes (long
-/// double's gamma), entry by entry, M_exact the matrix of the data in exact arithmetic, and
-/// values = precise rounded to double.
+/// Each edge adds A Omega A^T (D = X A), a term a product A_u Omega_cd A_v of three data values,
+/// and each point pair w a a^T (its residual X a), a term w a_u a_v, computed in long double, so
+/// |M_exact - precise| <= gamma_(max_count + 2) magnitudes (long double's gamma), entry by entry,
+/// M_exact the matrix of the data in exact arithmetic, and values = precise rounded to double.
 struct DataMatrixTerms {
   Eigen::SparseMatrix<double> values;           ///< poseGraphDataMatrix
   Eigen::SparseMatrix<long double> precise;     ///< summed in long double

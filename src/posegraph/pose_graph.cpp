@@ -20,7 +20,8 @@ constexpr double kWeightMatrixTolerance = 1e-12;  // relative, of Omega's symmet
 // four of D's entries lists (one for each column of D), so a pair of them 4 x 4 times.
 constexpr std::size_t kTermsAnEdgeAddsToAnEntry = 16;
 
-// Whether every pose is reached from pose 0 by the edges `uses` accepts (union-find).
+// Whether every pose is reached from pose 0 by the edges `uses` accepts and the point pairs of
+// positive weight (union-find).
 template <typename Uses>
 bool connected(const PoseGraph& graph, Uses uses) {
   std::vector<std::size_t> parent(graph.pose_count);
@@ -30,13 +31,18 @@ bool connected(const PoseGraph& graph, Uses uses) {
     return k;
   };
   std::size_t components = graph.pose_count;
-  for (const PoseGraphEdge& edge : graph.edges) {
-    if (!uses(edge)) continue;
-    const std::size_t a = root(edge.i), b = root(edge.j);
+  auto join = [&](std::size_t i, std::size_t j) {
+    const std::size_t a = root(i), b = root(j);
     if (a != b) {
       parent[a] = b;
       --components;
     }
+  };
+  for (const PoseGraphEdge& edge : graph.edges) {
+    if (uses(edge)) join(edge.i, edge.j);
+  }
+  for (const PosePointPair& pair : graph.point_pairs) {
+    if (pair.weight > 0.0) join(pair.i, pair.j);
   }
   return components == 1;
 }
@@ -85,6 +91,25 @@ void addWeightedEdge(const PoseGraphEdge& edge, Eigen::Index n, Add& add) {
       ti};
   for (int b = 0; b < 8; ++b) {
     for (int a = 0; a < 8; ++a) add(rows[a], rows[b], sums(a, b), magnitudes(a, b));
+  }
+}
+
+// w a a^T for the residual X a = (R_i p_i + t_i) - (R_j p_j + t_j), a on the same 8 columns
+// as addWeightedEdge's (R_j's, R_i's, t_j, t_i): one product w a_u a_v an entry.
+template <typename Add>
+void addPointPair(const PosePointPair& pair, Eigen::Index n, Add& add) {
+  Eigen::Matrix<long double, 8, 1> a;
+  a << -pair.point_j.cast<long double>(), pair.point_i.cast<long double>(), -1.0L, 1.0L;
+  const Eigen::Index ti = static_cast<Eigen::Index>(pair.i);
+  const Eigen::Index tj = static_cast<Eigen::Index>(pair.j);
+  const Eigen::Index rows[8] = {
+      n + 3 * tj, n + 3 * tj + 1, n + 3 * tj + 2, n + 3 * ti, n + 3 * ti + 1, n + 3 * ti + 2, tj,
+      ti};
+  for (int c = 0; c < 8; ++c) {
+    for (int r = 0; r < 8; ++r) {
+      const long double value = pair.weight * a(r) * a(c);
+      add(rows[r], rows[c], value, std::abs(value));
+    }
   }
 }
 
@@ -155,6 +180,18 @@ std::string poseGraphError(const PoseGraph& graph) {
       return at + "measured R_ij is not a rotation";
     }
   }
+  for (std::size_t k = 0; k < graph.point_pairs.size(); ++k) {
+    const PosePointPair& pair = graph.point_pairs[k];
+    const std::string at = "point pair " + std::to_string(k) + ": ";
+    if (pair.i >= graph.pose_count || pair.j >= graph.pose_count) {
+      return at + "pose index out of range (" + std::to_string(graph.pose_count) + " poses)";
+    }
+    if (pair.i == pair.j) return at + "from a pose to itself";
+    if (!pair.point_i.allFinite() || !pair.point_j.allFinite() || !std::isfinite(pair.weight)) {
+      return at + "non-finite value";
+    }
+    if (pair.weight < 0.0) return at + "negative weight";
+  }
   if (!connected(graph, [](const PoseGraphEdge& edge) { return edge.omega()(3, 3) > 0.0; })) {
     return "poses not connected by edges of positive translation weight";
   }
@@ -175,34 +212,47 @@ double edgeCost(const PoseGraphEdge& edge, const std::vector<Pose>& poses) {
   return (D * edge.omega() * D.transpose()).trace();
 }
 
+double pointPairCost(const PosePointPair& pair, const std::vector<Pose>& poses) {
+  const Pose& a = poses[pair.i];
+  const Pose& b = poses[pair.j];
+  return pair.weight * ((a.R * pair.point_i + a.t) - (b.R * pair.point_j + b.t)).squaredNorm();
+}
+
 double poseGraphCost(const PoseGraph& graph, const std::vector<Pose>& poses) {
   double cost = 0.0;
   for (const PoseGraphEdge& edge : graph.edges) cost += edgeCost(edge, poses);
+  for (const PosePointPair& pair : graph.point_pairs) cost += pointPairCost(pair, poses);
   return cost;
 }
 
 DataMatrixTerms dataMatrixTerms(const PoseGraph& graph) {
   const Eigen::Index n = static_cast<Eigen::Index>(graph.pose_count);
   std::vector<Eigen::Triplet<long double>> sums, magnitudes;
-  sums.reserve(graph.edges.size() * 64);
-  magnitudes.reserve(graph.edges.size() * 64);
+  sums.reserve((graph.edges.size() + graph.point_pairs.size()) * 64);
+  magnitudes.reserve((graph.edges.size() + graph.point_pairs.size()) * 64);
   auto add = [&](Eigen::Index row, Eigen::Index col, long double sum, long double magnitude) {
     sums.emplace_back(row, col, sum);
     magnitudes.emplace_back(row, col, magnitude);
   };
   for (const PoseGraphEdge& edge : graph.edges) addWeightedEdge(edge, n, add);
+  for (const PosePointPair& pair : graph.point_pairs) addPointPair(pair, n, add);
   DataMatrixTerms terms;
   terms.precise.resize(4 * n, 4 * n);
   terms.precise.setFromTriplets(sums.begin(), sums.end());  // duplicates summed in order
   terms.values = terms.precise.cast<double>();
   terms.magnitudes.resize(4 * n, 4 * n);
   terms.magnitudes.setFromTriplets(magnitudes.begin(), magnitudes.end());
-  std::vector<std::size_t> degrees(graph.pose_count, 0);
+  // An entry's terms come from the edges and point pairs of its rows' poses.
+  std::vector<std::size_t> terms_of_pose(graph.pose_count, 0);
   for (const PoseGraphEdge& edge : graph.edges) {
-    ++degrees[edge.i];
-    ++degrees[edge.j];
+    terms_of_pose[edge.i] += kTermsAnEdgeAddsToAnEntry;
+    terms_of_pose[edge.j] += kTermsAnEdgeAddsToAnEntry;
   }
-  terms.max_count = kTermsAnEdgeAddsToAnEntry * *std::max_element(degrees.begin(), degrees.end());
+  for (const PosePointPair& pair : graph.point_pairs) {
+    ++terms_of_pose[pair.i];
+    ++terms_of_pose[pair.j];
+  }
+  terms.max_count = *std::max_element(terms_of_pose.begin(), terms_of_pose.end());
   return terms;
 }
 

@@ -282,7 +282,27 @@ long double provedPoseGraphCost(const PoseGraph& graph, const std::vector<Pose>&
              2.0L * (e * omega_abs * D_abs.transpose()).trace() +
              (e * omega_abs * e.transpose()).trace();
   }
-  const long double sum_gamma = gamma<long double>(static_cast<long double>(graph.edges.size()));
+  // A point pair's residual r = (R_i p_i + t_i) - (R_j p_j + t_j) within e = gamma_8 of its
+  // terms' magnitudes (six products and seven sums an entry); its exact cost at most
+  // w (|r| + e)^2, computed within gamma_4 (squares, sums, the weight).
+  const long double residual_gamma = gamma<long double>(8.0L);
+  const long double square_gamma = gamma<long double>(4.0L);
+  for (const PosePointPair& pair : graph.point_pairs) {
+    const Pose& a = poses[pair.i];
+    const Pose& b = poses[pair.j];
+    const Eigen::Matrix<long double, 3, 1> p_i = pair.point_i.cast<long double>();
+    const Eigen::Matrix<long double, 3, 1> p_j = pair.point_j.cast<long double>();
+    const Matrix3ld R_i = a.R.cast<long double>(), R_j = b.R.cast<long double>();
+    const Eigen::Matrix<long double, 3, 1> r =
+        (R_i * p_i + a.t.cast<long double>()) - (R_j * p_j + b.t.cast<long double>());
+    const Eigen::Matrix<long double, 3, 1> magnitude =
+        R_i.cwiseAbs() * p_i.cwiseAbs() + a.t.cast<long double>().cwiseAbs() +
+        R_j.cwiseAbs() * p_j.cwiseAbs() + b.t.cast<long double>().cwiseAbs();
+    const Eigen::Matrix<long double, 3, 1> bound = r.cwiseAbs() + residual_gamma * magnitude;
+    total += static_cast<long double>(pair.weight) * bound.squaredNorm() * (1.0L + square_gamma);
+  }
+  const long double sum_gamma =
+      gamma<long double>(static_cast<long double>(graph.edges.size() + graph.point_pairs.size()));
   return roundedUp(total * (1.0L + sum_gamma));
 }
 

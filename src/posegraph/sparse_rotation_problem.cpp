@@ -105,10 +105,11 @@ class SparseRotationProblem final : public RotationProblem {
 
  private:
   // The rotations' connection Laplacian L: the cost's rotation part tr(D_R Omega_RR D_R^T),
-  // D_R = R_j - R_i R_ij, as tr(R L R^T); Q = L + (the translations' part, marginalised) >= L.
+  // D_R = R_j - R_i R_ij, and the point pairs' w ||R_i p_i - R_j p_j||^2, as tr(R L R^T);
+  // Q = L + (the translations' part, marginalised) >= L.
   bool factorPreconditioner(const PoseGraph& graph) {
     std::vector<Eigen::Triplet<double>> triplets;
-    triplets.reserve(graph.edges.size() * 36 + static_cast<std::size_t>(3 * n_));
+    triplets.reserve((graph.edges.size() + graph.point_pairs.size()) * 36);
     auto addBlock = [&](std::size_t row_pose, std::size_t col_pose, const Eigen::Matrix3d& block) {
       for (int a = 0; a < 3; ++a) {
         for (int b = 0; b < 3; ++b) {
@@ -123,6 +124,14 @@ class SparseRotationProblem final : public RotationProblem {
       addBlock(edge.i, edge.i, edge.R_ij * omega * edge.R_ij.transpose());
       addBlock(edge.i, edge.j, coupling);
       addBlock(edge.j, edge.i, coupling.transpose());
+    }
+    for (const PosePointPair& pair : graph.point_pairs) {  // w ||R_i p_i - R_j p_j||^2's part
+      const Eigen::Vector3d& p_i = pair.point_i;
+      const Eigen::Vector3d& p_j = pair.point_j;
+      addBlock(pair.i, pair.i, pair.weight * p_i * p_i.transpose());
+      addBlock(pair.j, pair.j, pair.weight * p_j * p_j.transpose());
+      addBlock(pair.i, pair.j, -pair.weight * p_i * p_j.transpose());
+      addBlock(pair.j, pair.i, -pair.weight * p_j * p_i.transpose());
     }
     Sparse laplacian(3 * n_, 3 * n_);
     laplacian.setFromTriplets(triplets.begin(), triplets.end());

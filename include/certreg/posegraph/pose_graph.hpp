@@ -37,11 +37,24 @@ struct PoseGraphEdge {
   Eigen::Matrix4d omega() const;
 };
 
-/// Poses 0 to pose_count - 1 and the edges between them. The cost is invariant under a common
-/// rigid motion of all poses: solvers fix pose 0.
+/// A point seen in two scans: point_i in the frame of pose i, point_j in that of pose j, with
+/// the cost weight ||(R_i point_i + t_i) - (R_j point_j + t_j)||^2, the two in the world frame.
+/// Point pairs alone make the exact multi-view point-to-point objective; they mix freely with
+/// edges.
+struct PosePointPair {
+  std::size_t i = 0;
+  std::size_t j = 0;
+  Eigen::Vector3d point_i = Eigen::Vector3d::Zero();
+  Eigen::Vector3d point_j = Eigen::Vector3d::Zero();
+  double weight = 1.0;  ///< >= 0
+};
+
+/// Poses 0 to pose_count - 1, the edges between them and point pairs. The cost, summed over
+/// both, is invariant under a common rigid motion of all poses: solvers fix pose 0.
 struct PoseGraph {
   std::size_t pose_count = 0;
   std::vector<PoseGraphEdge> edges;
+  std::vector<PosePointPair> point_pairs;
 };
 
 /// The weights (kappa, tau) of a 6 x 6 information matrix on (translation, rotation), in g2o's
@@ -59,13 +72,17 @@ IsotropicWeights isotropicWeights(const Eigen::Matrix<double, 6, 6>& information
 /// 1e-6), a negative weight, a weight matrix that is not symmetric PSD (within 1e-12 of its
 /// largest entry), or poses not connected by edges of positive translation weight (Omega_33:
 /// translations not fixed) and of positive rotation weight (Omega's rotation block: rotations
-/// not fixed). Edge k's problem is reported as "edge k: reason".
+/// not fixed; point pairs of positive weight count for both). Edge k's problem is reported as
+/// "edge k: reason", point pair k's as "point pair k: reason".
 std::string poseGraphError(const PoseGraph& graph);
 
 /// One edge's cost at poses (one a pose of the graph): tr(D Omega D^T).
 double edgeCost(const PoseGraphEdge& edge, const std::vector<Pose>& poses);
 
-/// The cost of poses (one a pose of the graph), summed over the edges.
+/// One point pair's cost at poses.
+double pointPairCost(const PosePointPair& pair, const std::vector<Pose>& poses);
+
+/// The cost of poses (one a pose of the graph), summed over the edges and the point pairs.
 double poseGraphCost(const PoseGraph& graph, const std::vector<Pose>& poses);
 
 /// The cost as a quadratic form: cost = tr(X M X^T) for X = [t_0 ... t_(n-1) R_0 ... R_(n-1)]

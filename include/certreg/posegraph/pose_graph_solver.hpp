@@ -44,10 +44,12 @@ struct PoseGraphResult {
   double cost = 0.0;         ///< of the poses, poseGraphCost
   double lower_bound = 0.0;  ///< proved: no poses cost less
   double absolute_gap = 0.0;
-  double relative_gap = 0.0;    ///< absolute_gap / cost; 0 when both vanish
-  double min_eigenvalue = 0.0;  ///< of Q - Lambda at the staircase's solution
-  int rank = 0;                 ///< the staircase's last rank
-  int iterations = 0;           ///< trust-region iterations over all ranks
+  double relative_gap = 0.0;  ///< absolute_gap / cost; 0 when both vanish
+  /// lambda_min(Q - Lambda) at the staircase's solution (dense), or -tol where the sparse test
+  /// showed Q - Lambda >= -tol I without computing it (docs/posegraph.md).
+  double min_eigenvalue = 0.0;
+  int rank = 0;        ///< the staircase's last rank
+  int iterations = 0;  ///< trust-region iterations over all ranks
   double solve_time_us = 0.0;
   std::string reason;  ///< why the status is not certified
 
