@@ -128,13 +128,14 @@ if(CERTREG_BUILD_PCL)
     src/pcl/primitives.cpp
     src/pcl/correspondence_estimation_by_primitive.cpp
     src/pcl/feature_registration.cpp
-    src/pcl/cloud_alignment.cpp)
+    src/pcl/cloud_alignment.cpp
+    src/pcl/multiview_registration.cpp)
   add_library(certreg::pcl ALIAS certreg_pcl)
   # GCC 12 reports false array-bounds positives in Eigen's SSE loads inside PCL's SVD estimator
   # (ICP's default, instantiated with the refinement).
   set_source_files_properties(src/pcl/feature_registration.cpp PROPERTIES
     COMPILE_OPTIONS $<$<CXX_COMPILER_ID:GNU>:-Wno-array-bounds>)
-  target_link_libraries(certreg_pcl PUBLIC certreg pcl_common pcl_kdtree pcl_search
+  target_link_libraries(certreg_pcl PUBLIC certreg certreg_posegraph pcl_common pcl_kdtree pcl_search
     pcl_registration PRIVATE pcl_features pcl_filters $<BUILD_INTERFACE:certreg_warnings>)
   set_target_properties(certreg_pcl PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME pcl)
 endif()

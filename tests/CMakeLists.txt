@@ -46,7 +46,7 @@ endif()
 
 if(CERTREG_BUILD_PCL)
   find_package(PCL 1.10 REQUIRED COMPONENTS io features)
-  add_executable(certreg_pcl_tests test_pcl.cpp)
+  add_executable(certreg_pcl_tests test_pcl.cpp test_pcl_multiview.cpp)
   target_link_libraries(certreg_pcl_tests PRIVATE certreg::pcl certreg::tools pcl_io pcl_features
     GTest::gtest_main certreg_warnings)
   # GCC 12 reports false array-bounds positives in Eigen's SSE loads inside PCL's SVD estimator.
