@@ -27,7 +27,7 @@ if(CERTREG_BUILD_PCL)
   # start without loading PCL and VTK.
   find_package(PCL 1.10 REQUIRED COMPONENTS io features filters)
   add_executable(certreg_pcl_app certreg/pcl_main.cpp certreg/icp_command.cpp
-    certreg/align_command.cpp
+    certreg/align_command.cpp certreg/multiview_command.cpp
     certreg/scene_command.cpp certreg/cloud_io.cpp certreg/certificate_json.cpp)
   set_target_properties(certreg_pcl_app PROPERTIES OUTPUT_NAME certreg-pcl)
   target_link_libraries(certreg_pcl_app PRIVATE certreg::pcl certreg::tools certreg_cli

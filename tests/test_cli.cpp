@@ -401,6 +401,56 @@ TEST(CliAlign, ScansFarApartRegisterToTheKnownPoseWithoutAGuess) {
   EXPECT_EQ(result["stage_times_ms"].size(), 7u);
 }
 
+// multiview on three scans of the blocks scene (target, source at 20 and at 40 degrees, one
+// seed: the same target): each aligned onto the one before with no guess, then the certified
+// joint solve; both poses within 0.5 degrees and 1% of the scene's size of the known ones.
+TEST(CliMultiView, ThreeScansRegisterToTheKnownPosesCertified) {
+  const std::string a = testing::TempDir() + "multiview_a", b = testing::TempDir() + "multiview_b";
+  ASSERT_EQ(runCli("scene --rotation 20 --seed 4 -o " + a).exit_code, 0);
+  ASSERT_EQ(runCli("scene --rotation 40 --seed 4 -o " + b).exit_code, 0);
+  const CliRun run =
+      runCli("multiview " + a + "_target.pcd " + a + "_source.pcd " + b + "_source.pcd --json");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const nlohmann::json result = nlohmann::json::parse(lastLine(run.out));
+  EXPECT_EQ(result["status"], "converged");
+  EXPECT_TRUE(result["certified"].get<bool>());
+  EXPECT_LE(result["relative_gap"].get<double>(), 1e-6);
+  EXPECT_EQ(result["links"].size(), 3u);
+  ASSERT_EQ(result["poses"].size(), 3u);
+  for (const auto& [index, prefix] : {std::pair<int, std::string>{1, a}, {2, b}}) {
+    std::ifstream pose_file(prefix + "_pose.txt");
+    std::string line;
+    Eigen::Matrix4d truth;
+    int row = 0;
+    while (row < 4 && std::getline(pose_file, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      std::istringstream numbers(line);
+      for (int col = 0; col < 4; ++col) numbers >> truth(row, col);
+      ++row;
+    }
+    ASSERT_EQ(row, 4);
+    Eigen::Matrix4d T;
+    for (int i = 0; i < 4; ++i) {
+      for (int j = 0; j < 4; ++j) {
+        T(i, j) = result["poses"][index]["transformation"][i][j].get<double>();
+      }
+    }
+    const Eigen::Matrix3d R = T.topLeftCorner<3, 3>(), R_truth = truth.topLeftCorner<3, 3>();
+    EXPECT_LE(Eigen::AngleAxisd(R.transpose() * R_truth).angle() * 180.0 / M_PI, 0.5) << index;
+    EXPECT_LE((T.topRightCorner<3, 1>() - truth.topRightCorner<3, 1>()).norm(), 0.01 * 31.0)
+        << index;
+  }
+  EXPECT_EQ(result["alignments"].size(), 2u);
+  CliRun bad = runCli("multiview " + a + "_target.pcd");
+  EXPECT_EQ(bad.exit_code, 2);
+  bad = runCli("multiview " + a + "_target.pcd " + a + "_source.pcd --no-align");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--distance is required with --no-align"), std::string::npos) << bad.err;
+  bad = runCli("multiview " + a + "_target.pcd /nonexistent.pcd");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("/nonexistent.pcd: "), std::string::npos) << bad.err;
+}
+
 TEST(CliAlign, MissingCloudsAndBadOptionsAreErrors) {
   const std::string data = CERTREG_PROJECT_DATA_DIR;
   CliRun run = runCli("align " + data + "/scene_source.pcd /nonexistent/target.pcd");

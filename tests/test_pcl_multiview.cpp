@@ -83,11 +83,11 @@ TEST(MultiViewRegistration, BunnyCropsCertifiedBelowChainingAndAsCloseAsLum) {
   std::vector<Eigen::Matrix4d> truth(kCrops), initial(kCrops);
   std::vector<Cloud::Ptr> crops(kCrops);
   for (std::size_t k = 0; k < kCrops; ++k) {
-    truth[k] = k == 0 ? Eigen::Matrix4d::Identity()
-                      : poseOf(Eigen::AngleAxisd(0.3 * uniform(rng), Eigen::Vector3d::UnitY()) *
-                                   Eigen::AngleAxisd(0.2 * normal(rng), Eigen::Vector3d::UnitX())
-                                       .matrix(),
-                               0.02 * Eigen::Vector3d(normal(rng), normal(rng), normal(rng)));
+    truth[k] =
+        k == 0 ? Eigen::Matrix4d::Identity()
+               : poseOf(Eigen::AngleAxisd(0.3 * uniform(rng), Eigen::Vector3d::UnitY()) *
+                            Eigen::AngleAxisd(0.2 * normal(rng), Eigen::Vector3d::UnitX()).matrix(),
+                        0.02 * Eigen::Vector3d(normal(rng), normal(rng), normal(rng)));
     const Eigen::Matrix4d to_crop = truth[k].inverse();
     crops[k] = std::make_shared<Cloud>();
     const double middle = 2.0 * M_PI * static_cast<double>(k) / kCrops;
@@ -102,12 +102,14 @@ TEST(MultiViewRegistration, BunnyCropsCertifiedBelowChainingAndAsCloseAsLum) {
                                         static_cast<float>(seen.z())));
     }
     const Eigen::Vector3d w(normal(rng), normal(rng), normal(rng));
-    initial[k] = k == 0 ? truth[0]
-                        : truth[k] * poseOf(Eigen::AngleAxisd(kInitialDegrees * M_PI / 180.0, w.normalized())
-                                                .toRotationMatrix(),
-                                            kInitialOffset * Eigen::Vector3d(normal(rng), normal(rng),
-                                                                    normal(rng))
-                                                        .normalized());
+    initial[k] =
+        k == 0
+            ? truth[0]
+            : truth[k] *
+                  poseOf(Eigen::AngleAxisd(kInitialDegrees * M_PI / 180.0, w.normalized())
+                             .toRotationMatrix(),
+                         kInitialOffset *
+                             Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized());
   }
 
   MultiViewRegistration<pcl::PointXYZ> multiview;

@@ -26,7 +26,10 @@ inline constexpr const char* kSceneSummary =
     "Write two partly overlapping scans of a building-like scene and their true pose";
 inline constexpr const char* kAlignSummary =
     "Register two clouds with no initial guess: FPFH matches, the robust certified estimate, ICP";
+inline constexpr const char* kMultiViewSummary =
+    "Register several clouds jointly: chained alignments, then the certified multi-view solve";
 Command addIcpCommand(CLI::App& app);
+Command addMultiViewCommand(CLI::App& app);
 Command addAlignCommand(CLI::App& app);
 Command addSceneCommand(CLI::App& app);
 

@@ -44,6 +44,7 @@ std::vector<Command> addCommands(CLI::App& app, char** argv) {
   commands.push_back(addPclCommand(app, "icp", certreg::app::kIcpSummary, argv));
   commands.push_back(addPclCommand(app, "align", certreg::app::kAlignSummary, argv));
   commands.push_back(addPclCommand(app, "scene", certreg::app::kSceneSummary, argv));
+  commands.push_back(addPclCommand(app, "multiview", certreg::app::kMultiViewSummary, argv));
 #else
   (void)argv;
 #endif

@@ -10,7 +10,7 @@ namespace {
 
 std::vector<certreg::app::Command> addCommands(CLI::App& app, char** /*argv*/) {
   return {certreg::app::addIcpCommand(app), certreg::app::addAlignCommand(app),
-          certreg::app::addSceneCommand(app)};
+          certreg::app::addSceneCommand(app), certreg::app::addMultiViewCommand(app)};
 }
 
 }  // namespace

@@ -31,8 +31,9 @@ MultiViewResult MultiViewRegistration<PointT>::compute() const {
   }
   if (!(s.max_correspondence_distance > 0.0) || !std::isfinite(s.max_correspondence_distance) ||
       !(s.min_overlap >= 0.0 && s.min_overlap <= 1.0) || s.max_iterations < 1) {
-    result.reason = "max_correspondence_distance must be positive and finite, min_overlap in "
-                    "[0, 1], max_iterations at least 1";
+    result.reason =
+        "max_correspondence_distance must be positive and finite, min_overlap in "
+        "[0, 1], max_iterations at least 1";
     return result;
   }
   std::vector<pcl::KdTreeFLANN<PointT>> trees(n);
@@ -47,8 +48,8 @@ MultiViewResult MultiViewRegistration<PointT>::compute() const {
     result.status = MultiViewStatus::kConverged;
     return result;
   }
-  const float squared_distance = static_cast<float>(s.max_correspondence_distance *
-                                                    s.max_correspondence_distance);
+  const float squared_distance =
+      static_cast<float>(s.max_correspondence_distance * s.max_correspondence_distance);
   // Pose k relative to cloud 0's initial pose, the frame the graph solves in (pose 0 fixed).
   const Eigen::Matrix4d T_world_0 = initial_poses_[0];
   std::vector<Eigen::Matrix4d> T_0_k(n);
@@ -69,7 +70,8 @@ MultiViewResult MultiViewRegistration<PointT>::compute() const {
             continue;
           }
           const Eigen::Vector3d in_j = point.getVector3fMap().template cast<double>();
-          const Eigen::Vector3d in_i = T_i_j.topLeftCorner<3, 3>() * in_j + T_i_j.topRightCorner<3, 1>();
+          const Eigen::Vector3d in_i =
+              T_i_j.topLeftCorner<3, 3>() * in_j + T_i_j.topRightCorner<3, 1>();
           PointT query = point;
           query.getVector3fMap() = in_i.cast<float>();
           if (trees[i].nearestKSearch(query, 1, index, distance) != 1 ||
@@ -85,7 +87,8 @@ MultiViewResult MultiViewRegistration<PointT>::compute() const {
           pair.point_j = in_j;
           pairs.push_back(pair);
         }
-        const double smaller = static_cast<double>(std::min(clouds_[i]->size(), clouds_[j]->size()));
+        const double smaller =
+            static_cast<double>(std::min(clouds_[i]->size(), clouds_[j]->size()));
         if (pairs.empty() || static_cast<double>(pairs.size()) < s.min_overlap * smaller) continue;
         result.links.emplace_back(i, j);
         graph.point_pairs.insert(graph.point_pairs.end(), pairs.begin(), pairs.end());
@@ -106,19 +109,21 @@ MultiViewResult MultiViewRegistration<PointT>::compute() const {
       T.topLeftCorner<3, 3>() = result.graph.poses[k].R;
       T.topRightCorner<3, 1>() = result.graph.poses[k].t;
       const Eigen::Matrix4d change = T_0_k[k].inverse() * T;
-      largest_rotation = std::max(
-          largest_rotation, Eigen::AngleAxisd(Eigen::Matrix3d(change.topLeftCorner<3, 3>())).angle());
+      largest_rotation =
+          std::max(largest_rotation,
+                   Eigen::AngleAxisd(Eigen::Matrix3d(change.topLeftCorner<3, 3>())).angle());
       largest_translation = std::max(largest_translation, change.topRightCorner<3, 1>().norm());
       T_0_k[k] = T;
       result.poses[k] = T_world_0 * T;
     }
     if (!result.graph.certified()) {
       result.status = MultiViewStatus::kNotCertified;
-      result.reason = "solve " + std::to_string(iteration + 1) + " not certified: " +
-                      result.graph.reason;
+      result.reason =
+          "solve " + std::to_string(iteration + 1) + " not certified: " + result.graph.reason;
       return result;
     }
-    if (largest_rotation <= s.rotation_tolerance && largest_translation <= s.translation_tolerance) {
+    if (largest_rotation <= s.rotation_tolerance &&
+        largest_translation <= s.translation_tolerance) {
       result.status = MultiViewStatus::kConverged;
       return result;
     }
