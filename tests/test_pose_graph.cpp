@@ -62,6 +62,15 @@ double traceForm(const Eigen::SparseMatrix<double>& M, const std::vector<Pose>& 
   return (X * M * X.transpose()).trace();
 }
 
+// M symmetric to the bit and PSD within rounding.
+void expectSymmetricSemidefinite(const Eigen::SparseMatrix<double>& M) {
+  const Eigen::MatrixXd dense = Eigen::MatrixXd(M);
+  EXPECT_EQ((dense - dense.transpose()).norm(), 0.0);
+  const Eigen::VectorXd eigenvalues =
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense).eigenvalues();
+  EXPECT_GT(eigenvalues(0), -1e-12 * eigenvalues.cwiseAbs().maxCoeff());
+}
+
 TEST(PoseGraph, DataMatrixGivesTheCostAndIsSemidefinite) {
   std::mt19937_64 rng(5);
   const std::vector<Pose> truth = randomPoses(7, rng);
@@ -73,11 +82,7 @@ TEST(PoseGraph, DataMatrixGivesTheCostAndIsSemidefinite) {
   const double cost = poseGraphCost(graph, elsewhere);
   EXPECT_GT(cost, 1.0);
   EXPECT_NEAR(traceForm(M, elsewhere), cost, 1e-11 * cost);
-  const Eigen::MatrixXd dense = Eigen::MatrixXd(M);
-  EXPECT_EQ((dense - dense.transpose()).norm(), 0.0);
-  const Eigen::VectorXd eigenvalues =
-      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense).eigenvalues();
-  EXPECT_GT(eigenvalues(0), -1e-12 * eigenvalues.cwiseAbs().maxCoeff());
+  expectSymmetricSemidefinite(M);
   // Noise-free measurements: zero at the truth, and under a common rigid motion of it.
   const PoseGraph exact = graphOf(truth, 0.0, rng);
   const Eigen::Matrix3d R_common = randomRotation(rng);
@@ -125,11 +130,7 @@ TEST(PoseGraph, PointPairsJoinTheTraceForm) {
   EXPECT_NEAR(cost, by_hand, 1e-12 * cost);
   const Eigen::SparseMatrix<double> M = poseGraphDataMatrix(graph);
   EXPECT_NEAR(traceForm(M, elsewhere), cost, 1e-11 * cost);
-  const Eigen::MatrixXd dense = Eigen::MatrixXd(M);
-  EXPECT_EQ((dense - dense.transpose()).norm(), 0.0);
-  const Eigen::VectorXd eigenvalues =
-      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense).eigenvalues();
-  EXPECT_GT(eigenvalues(0), -1e-12 * eigenvalues.cwiseAbs().maxCoeff());
+  expectSymmetricSemidefinite(M);
   PoseGraph bad = graph;
   bad.point_pairs[3].weight = -1.0;
   EXPECT_EQ(poseGraphError(bad), "point pair 3: negative weight");

@@ -48,17 +48,7 @@ class DenseRotationProblem final : public RotationProblem {
     return test;
   }
 
-  std::vector<Pose> poses(const Matrix& R) const override {
-    const Eigen::Index n = R.cols() / 3;
-    std::vector<Pose> poses(static_cast<std::size_t>(n));
-    const Matrix translations = -translation_map_ * R.transpose();  // (n - 1) x 3
-    for (Eigen::Index k = 0; k < n; ++k) {
-      Pose& pose = poses[static_cast<std::size_t>(k)];
-      pose.R = R.middleCols<3>(3 * k);
-      if (k > 0) pose.t = translations.row(k - 1).transpose();
-    }
-    return poses;
-  }
+  Matrix translations(const Matrix& R) const override { return -translation_map_ * R.transpose(); }
 
  private:
   Matrix Q_;                // 3n x 3n, symmetric positive semidefinite

@@ -145,15 +145,22 @@ Eigen::Matrix4d PoseGraphEdge::omega() const {
   return Eigen::Vector4d(kappa, kappa, kappa, tau).asDiagonal();
 }
 
+// Why poses i and j cannot be a term's, or "".
+std::string posesError(std::size_t i, std::size_t j, std::size_t pose_count) {
+  if (i >= pose_count || j >= pose_count) {
+    return "pose index out of range (" + std::to_string(pose_count) + " poses)";
+  }
+  return i == j ? "from a pose to itself" : "";
+}
+
 std::string poseGraphError(const PoseGraph& graph) {
   if (graph.pose_count == 0) return "no poses";
   for (std::size_t k = 0; k < graph.edges.size(); ++k) {
     const PoseGraphEdge& edge = graph.edges[k];
     const std::string at = "edge " + std::to_string(k) + ": ";
-    if (edge.i >= graph.pose_count || edge.j >= graph.pose_count) {
-      return at + "pose index out of range (" + std::to_string(graph.pose_count) + " poses)";
+    if (std::string error = posesError(edge.i, edge.j, graph.pose_count); !error.empty()) {
+      return at + error;
     }
-    if (edge.i == edge.j) return at + "from a pose to itself";
     if (!edge.R_ij.allFinite() || !edge.t_ij.allFinite() || !std::isfinite(edge.kappa) ||
         !std::isfinite(edge.tau)) {
       return at + "non-finite value";
@@ -183,10 +190,9 @@ std::string poseGraphError(const PoseGraph& graph) {
   for (std::size_t k = 0; k < graph.point_pairs.size(); ++k) {
     const PosePointPair& pair = graph.point_pairs[k];
     const std::string at = "point pair " + std::to_string(k) + ": ";
-    if (pair.i >= graph.pose_count || pair.j >= graph.pose_count) {
-      return at + "pose index out of range (" + std::to_string(graph.pose_count) + " poses)";
+    if (std::string error = posesError(pair.i, pair.j, graph.pose_count); !error.empty()) {
+      return at + error;
     }
-    if (pair.i == pair.j) return at + "from a pose to itself";
     if (!pair.point_i.allFinite() || !pair.point_j.allFinite() || !std::isfinite(pair.weight)) {
       return at + "non-finite value";
     }

@@ -40,9 +40,24 @@ class RotationProblem {
   virtual Eigen::MatrixXd chordalSolution() const = 0;
   virtual MultiplierTest testMultipliers(const std::vector<Eigen::Matrix3d>& Lambda,
                                          double tolerance) const = 0;
+  /// The optimal translations of poses 1 to n - 1 for rotations R (3 x 3n), row k - 1 pose k's:
+  /// -(M_tt^-1 M_tR R^T).
+  virtual Eigen::MatrixXd translations(const Eigen::MatrixXd& R) const = 0;
   /// The poses of rotations (3 x 3n) with their optimal translations, pose 0's at zero.
-  virtual std::vector<Pose> poses(const Eigen::MatrixXd& R) const = 0;
+  std::vector<Pose> poses(const Eigen::MatrixXd& R) const;
 };
+
+inline std::vector<Pose> RotationProblem::poses(const Eigen::MatrixXd& R) const {
+  const Eigen::Index n = R.cols() / 3;
+  std::vector<Pose> poses(static_cast<std::size_t>(n));
+  const Eigen::MatrixXd optimal = translations(R);  // (n - 1) x 3
+  for (Eigen::Index k = 0; k < n; ++k) {
+    Pose& pose = poses[static_cast<std::size_t>(k)];
+    pose.R = R.middleCols<3>(3 * k);
+    if (k > 0) pose.t = optimal.row(k - 1).transpose();
+  }
+  return poses;
+}
 
 /// From the data matrix M (4n x 4n, poseGraphDataMatrix); null when M_tt is not positive
 /// definite (the translations not determined).

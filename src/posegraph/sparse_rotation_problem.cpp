@@ -92,15 +92,8 @@ class SparseRotationProblem final : public RotationProblem {
     return test;
   }
 
-  std::vector<Pose> poses(const Matrix& R) const override {
-    std::vector<Pose> poses(static_cast<std::size_t>(n_));
-    const Matrix translations = -translations_.solve(M_tR_ * R.transpose());  // (n - 1) x 3
-    for (Eigen::Index k = 0; k < n_; ++k) {
-      Pose& pose = poses[static_cast<std::size_t>(k)];
-      pose.R = R.middleCols<3>(3 * k);
-      if (k > 0) pose.t = translations.row(k - 1).transpose();
-    }
-    return poses;
+  Matrix translations(const Matrix& R) const override {
+    return -translations_.solve(M_tR_ * R.transpose());
   }
 
  private:
