@@ -58,30 +58,37 @@ pcl::CorrespondencesPtr nearest(const Cloud::Ptr& source, const Cloud::Ptr& targ
   return correspondences;
 }
 
-TEST(MultiViewRegistration, BunnyCropsCertifiedBelowChainingAndAsCloseAsLum) {
-  const std::filesystem::path file = std::filesystem::path(CERTREG_SHARED_DATA_DIR) / "bun0.pcd";
-  if (!std::filesystem::exists(file)) {
-    GTEST_SKIP() << "no " << file << " (the shared data folder is absent)";
-  }
+constexpr std::size_t kCrops = 12;
+constexpr double kDistance = 0.005;  // pairs within
+
+struct BunnyCrops {
+  std::vector<Eigen::Matrix4d> truth, initial;
+  std::vector<Cloud::Ptr> crops;
+};
+
+// Twelve crops of bun0 by the angle about its viewing (z) axis through the centroid, 75 degrees
+// wide every 30 (a loop of overlapping views; the 397 points of PCL's test scan), each point
+// seen with its own 0.3 mm noise, in its crop's frame at a known pose; the initial poses 1 degree
+// and 2 mm off (fine registration: the scan's points are about 7 mm apart, and from 3 degrees
+// and 5 mm the methods compared below drift).
+BunnyCrops bunnyCrops(const std::filesystem::path& file) {
   Cloud scan;
-  ASSERT_EQ(pcl::io::loadPCDFile(file.string(), scan), 0);
+  EXPECT_EQ(pcl::io::loadPCDFile(file.string(), scan), 0);
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (const pcl::PointXYZ& p : scan) centre += p.getVector3fMap().cast<double>();
   centre /= static_cast<double>(scan.size());
-  // Twelve crops of the scan by the angle about its viewing (z) axis through the centroid, 75
-  // degrees wide every 30 (a loop of overlapping views; the 397 points of PCL's test scan), each
-  // point seen with its own 0.3 mm noise, in its crop's frame at a known pose; the initial poses
-  // 1 degree and 2 mm off (fine registration: the scan's points are about 7 mm apart, and from
-  // 3 degrees and 5 mm all three methods below drift).
-  constexpr std::size_t kCrops = 12;
   constexpr double kInitialDegrees = 1.0;
   constexpr double kInitialOffset = 0.002;
-  constexpr double distance = 0.005;
   std::mt19937_64 rng(61);
   std::normal_distribution<double> normal;
   std::uniform_real_distribution<double> uniform(0.0, 1.0);
-  std::vector<Eigen::Matrix4d> truth(kCrops), initial(kCrops);
-  std::vector<Cloud::Ptr> crops(kCrops);
+  BunnyCrops out;
+  std::vector<Eigen::Matrix4d>& truth = out.truth;
+  std::vector<Eigen::Matrix4d>& initial = out.initial;
+  std::vector<Cloud::Ptr>& crops = out.crops;
+  truth.resize(kCrops);
+  initial.resize(kCrops);
+  crops.resize(kCrops);
   for (std::size_t k = 0; k < kCrops; ++k) {
     truth[k] =
         k == 0 ? Eigen::Matrix4d::Identity()
@@ -111,6 +118,17 @@ TEST(MultiViewRegistration, BunnyCropsCertifiedBelowChainingAndAsCloseAsLum) {
                          kInitialOffset *
                              Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized());
   }
+
+  return out;
+}
+
+TEST(MultiViewRegistration, BunnyCropsCertifiedBelowChainingAndAsCloseAsLum) {
+  const std::filesystem::path file = std::filesystem::path(CERTREG_SHARED_DATA_DIR) / "bun0.pcd";
+  if (!std::filesystem::exists(file)) {
+    GTEST_SKIP() << "no " << file << " (the shared data folder is absent)";
+  }
+  const auto [truth, initial, crops] = bunnyCrops(file);
+  const double distance = kDistance;
 
   MultiViewRegistration<pcl::PointXYZ> multiview;
   for (std::size_t k = 0; k < kCrops; ++k) multiview.addPointCloud(crops[k], initial[k]);
@@ -191,6 +209,61 @@ TEST(MultiViewRegistration, BunnyCropsCertifiedBelowChainingAndAsCloseAsLum) {
             << result.point_pairs << " point pairs, " << result.iterations << " solves, gap "
             << result.graph.relative_gap << "; joint cost " << result.graph.cost << " (LUM's poses "
             << poseGraphCost(result.problem, theirs) << ")\n";
+}
+
+TEST(MultiViewRegistration, GivenCorrespondencesAreSolvedGloballyWhereLumIsLocal) {
+  // Fixed correspondences (the nearest neighbours at the true poses), as LUM takes them: the
+  // certified joint optimum on them costs no more than LUM's poses, within two solves.
+  const std::filesystem::path file = std::filesystem::path(CERTREG_SHARED_DATA_DIR) / "bun0.pcd";
+  if (!std::filesystem::exists(file)) {
+    GTEST_SKIP() << "no " << file << " (the shared data folder is absent)";
+  }
+  const auto [truth, initial, crops] = bunnyCrops(file);
+  std::vector<Cloud::Ptr> at_truth(kCrops), placed(kCrops);
+  pcl::registration::LUM<pcl::PointXYZ> lum;
+  for (std::size_t k = 0; k < kCrops; ++k) {
+    at_truth[k] = std::make_shared<Cloud>();
+    pcl::transformPointCloud(*crops[k], *at_truth[k], truth[k]);
+    placed[k] = std::make_shared<Cloud>();
+    pcl::transformPointCloud(*crops[k], *placed[k], initial[k]);
+    lum.addPointCloud(placed[k]);
+  }
+  MultiViewRegistration<pcl::PointXYZ> multiview;
+  for (std::size_t k = 0; k < kCrops; ++k) multiview.addPointCloud(crops[k], initial[k]);
+  for (std::size_t i = 0; i < kCrops; ++i) {
+    for (std::size_t j = i + 1; j < kCrops; ++j) {
+      const pcl::CorrespondencesPtr matches = nearest(at_truth[j], at_truth[i], kDistance);
+      if (matches->size() < 10) continue;
+      multiview.setCorrespondences(j, i, *matches);
+      lum.setCorrespondences(j, i, matches);
+    }
+  }
+  MultiViewSettings settings;
+  settings.max_correspondence_distance = kDistance;
+  settings.find_correspondences = false;
+  multiview.setSettings(settings);
+  const MultiViewResult result = multiview.compute();
+  ASSERT_EQ(result.status, MultiViewStatus::kConverged) << result.reason;
+  EXPECT_LE(result.iterations, 2);
+  lum.setMaxIterations(50);
+  lum.compute();
+  std::vector<Pose> theirs(kCrops);
+  for (std::size_t k = 0; k < kCrops; ++k) {
+    const Eigen::Matrix4d T = lum.getTransformation(k).matrix().cast<double>() * initial[k];
+    theirs[k] = {T.topLeftCorner<3, 3>(), T.topRightCorner<3, 1>()};
+  }
+  EXPECT_LE(result.graph.lower_bound, poseGraphCost(result.problem, theirs));
+  EXPECT_LE(result.graph.cost, poseGraphCost(result.problem, theirs) * (1.0 + 1e-9));
+  std::cout << "given correspondences: " << result.point_pairs << " point pairs, certified cost "
+            << result.graph.cost << ", LUM's poses " << poseGraphCost(result.problem, theirs)
+            << "\n";
+  MultiViewRegistration<pcl::PointXYZ> bad;
+  bad.addPointCloud(crops[0]);
+  bad.addPointCloud(crops[1]);
+  bad.setCorrespondences(1, 0, pcl::Correspondences{pcl::Correspondence(100000, 0, 0.0f)});
+  bad.setSettings(settings);
+  EXPECT_EQ(bad.compute().reason,
+            "correspondences between clouds 0 and 1: a cloud or point index out of range");
 }
 
 TEST(MultiViewRegistration, RejectsWhatItCannotSolve) {

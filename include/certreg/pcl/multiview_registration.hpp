@@ -6,10 +6,12 @@
 // (certreg::solvePoseGraph on its point pairs), the pairs found again at the new poses until the
 // poses settle (docs/posegraph.md).
 
+#include <pcl/correspondence.h>
 #include <pcl/point_cloud.h>
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -25,6 +27,9 @@ struct MultiViewSettings {
   /// Two clouds are linked when at least this fraction of the smaller one's points is paired.
   double min_overlap = 0.1;
   int max_iterations = 30;  ///< pairings and certified solves, at most
+  /// Pair the clouds without given correspondences by nearest neighbours; when false only the
+  /// given ones (setCorrespondences) are used.
+  bool find_correspondences = true;
   /// Converged when no pose moves by more than these between two solves.
   double translation_tolerance = 1e-7;
   double rotation_tolerance = 1e-7;  ///< radians
@@ -67,6 +72,11 @@ class MultiViewRegistration {
   /// Adds a cloud (in its own frame) with its initial pose T_world_cloud; returns its index.
   std::size_t addPointCloud(const CloudConstPtr& cloud,
                             const Eigen::Matrix4d& initial_pose = Eigen::Matrix4d::Identity());
+  /// Fixed correspondences between two clouds, as pcl::registration::LUM takes them: each
+  /// query index a point of `source`, its match index a point of `target`. They replace the
+  /// nearest-neighbour pairs of that pair of clouds in every solve.
+  void setCorrespondences(std::size_t source, std::size_t target,
+                          const pcl::Correspondences& correspondences);
   void setSettings(const MultiViewSettings& settings) { settings_ = settings; }
   const MultiViewSettings& settings() const { return settings_; }
   std::size_t size() const { return clouds_.size(); }
@@ -76,6 +86,8 @@ class MultiViewRegistration {
  private:
   std::vector<CloudConstPtr> clouds_;
   std::vector<Eigen::Matrix4d> initial_poses_;
+  // (i, j) with i < j: point pairs (index in cloud i, index in cloud j).
+  std::map<std::pair<std::size_t, std::size_t>, std::vector<std::pair<int, int>>> given_;
   MultiViewSettings settings_;
 };
 

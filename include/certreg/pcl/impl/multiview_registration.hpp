@@ -20,6 +20,20 @@ std::size_t MultiViewRegistration<PointT>::addPointCloud(const CloudConstPtr& cl
 }
 
 template <typename PointT>
+void MultiViewRegistration<PointT>::setCorrespondences(
+    std::size_t source, std::size_t target, const pcl::Correspondences& correspondences) {
+  std::vector<std::pair<int, int>>& pairs = given_[std::minmax(source, target)];
+  pairs.clear();
+  for (const pcl::Correspondence& c : correspondences) {
+    if (source < target) {
+      pairs.emplace_back(c.index_query, c.index_match);
+    } else {
+      pairs.emplace_back(c.index_match, c.index_query);
+    }
+  }
+}
+
+template <typename PointT>
 MultiViewResult MultiViewRegistration<PointT>::compute() const {
   MultiViewResult result;
   const std::size_t n = clouds_.size();
@@ -44,6 +58,19 @@ MultiViewResult MultiViewRegistration<PointT>::compute() const {
     }
     trees[k].setInputCloud(clouds_[k]);
   }
+  for (const auto& [clouds, pairs] : given_) {
+    const auto [i, j] = clouds;
+    bool valid = i != j && j < n;
+    for (const auto& [a, b] : pairs) {
+      valid = valid && a >= 0 && b >= 0 && static_cast<std::size_t>(a) < clouds_[i]->size() &&
+              static_cast<std::size_t>(b) < clouds_[j]->size();
+    }
+    if (!valid) {
+      result.reason = "correspondences between clouds " + std::to_string(i) + " and " +
+                      std::to_string(j) + ": a cloud or point index out of range";
+      return result;
+    }
+  }
   if (n == 1) {
     result.status = MultiViewStatus::kConverged;
     return result;
@@ -63,8 +90,25 @@ MultiViewResult MultiViewRegistration<PointT>::compute() const {
     std::vector<float> distance(1);
     for (std::size_t i = 0; i < n; ++i) {
       for (std::size_t j = i + 1; j < n; ++j) {
-        const Eigen::Matrix4d T_i_j = T_0_k[i].inverse() * T_0_k[j];
         std::vector<PosePointPair> pairs;
+        if (const auto given = given_.find({i, j}); given != given_.end()) {
+          for (const auto& [a, b] : given->second) {
+            PosePointPair pair;
+            pair.i = i;
+            pair.j = j;
+            pair.point_i =
+                (*clouds_[i])[static_cast<std::size_t>(a)].getVector3fMap().template cast<double>();
+            pair.point_j =
+                (*clouds_[j])[static_cast<std::size_t>(b)].getVector3fMap().template cast<double>();
+            if (pair.point_i.allFinite() && pair.point_j.allFinite()) pairs.push_back(pair);
+          }
+          if (pairs.empty()) continue;
+          result.links.emplace_back(i, j);
+          graph.point_pairs.insert(graph.point_pairs.end(), pairs.begin(), pairs.end());
+          continue;
+        }
+        if (!s.find_correspondences) continue;
+        const Eigen::Matrix4d T_i_j = T_0_k[i].inverse() * T_0_k[j];
         for (const PointT& point : *clouds_[j]) {
           if (!std::isfinite(point.x) || !std::isfinite(point.y) || !std::isfinite(point.z)) {
             continue;
